@@ -1,0 +1,134 @@
+# Nominal rig of heave_gym: a down-scaled loader crane on a Stewart platform (DESIGN.md §3).
+# Every value is SI (m, kg, s, rad, Pa, m^3/s, N). The source paper gives no numbers, so each
+# value is assumed; the comment says where it comes from or why it was chosen.
+# Overrides (a nested dict or a YAML file) are merged onto this file; unknown keys are errors.
+
+gravity: 9.81                 # m/s^2, standard gravity
+
+links:
+  boom:                       # link 1, joint 1 to joint 2
+    length: 0.9               # L1, DESIGN.md §3
+    mass: 9.0                 # DESIGN.md §3 (≈ 9 kg)
+    com: 0.45                 # m from joint 1: mid-link (DESIGN.md §3)
+    inertia: 0.6075           # kg m^2 about the CoM: slender rod m L^2 / 12
+  knuckle:                    # link 2, the telescope's outer tube, from joint 2
+    length: 0.5               # L2 (telescope retracted), DESIGN.md §3
+    mass: 5.0                 # DESIGN.md §3 (≈ 5 kg)
+    com: 0.25                 # m from joint 2: mid-link
+    inertia: 0.1041667        # slender rod 5 * 0.5^2 / 12
+  telescope:                  # link 3, the inner beam; its tip is the tool point P
+    length: 0.6               # assumed: 0.5 m stroke plus 0.1 m overlap kept inside link 2
+    mass: 3.0                 # DESIGN.md §3 (≈ 3 kg)
+    com_from_tip: 0.3         # m back from P: mid-link
+    inertia: 0.09             # slender rod 3 * 0.6^2 / 12
+
+pendulum:                     # link 4, hung at P, unactuated (q4 from the downward vertical)
+  mass: 2.0                   # m_C, DESIGN.md §3
+  length: 0.3                 # L_C, P to the payload CoM, DESIGN.md §3
+  inertia: 0.06               # J_C about the CoM; J_P = J_C + m_C L_C^2 = 0.24 -> f = 0.79 Hz
+  damping: 0.02               # b, N m s/rad, DESIGN.md §3 (light hinge friction)
+
+joint_limits:                 # mechanical limits [lower, upper]
+  q1: [0.0, 1.5707963268]     # rad, 0..90 deg, DESIGN.md §3
+  q2: [0.0, 2.0071286398]     # rad, 0..115 deg, DESIGN.md §3
+  q3: [0.0, 0.5]              # m, DESIGN.md §3
+
+hydraulics:
+  supply_pressure: 1.0e7      # p_S, 10 MPa (DESIGN.md §3)
+  tank_pressure: 2.0e5        # p_T, 0.2 MPa return-line back pressure (DESIGN.md §3)
+  relief_pressure: 1.2e7      # 12 MPa, ideal relief valve on each chamber (DESIGN.md §3)
+  bulk_modulus: 8.0e8         # beta_eff, mineral oil with hoses and some air (DESIGN.md §3)
+  laminar_pressure: 1.0e5     # Pa; below this pressure drop the orifice law turns laminar
+                              # (smooth), as real orifices do; it keeps the flow derivative
+                              # finite at zero drop (1 % of supply, assumed)
+
+valve:                        # servo valve spool dynamics, shared by the three valves
+  natural_frequency: 251.327  # omega_v = 2 pi 40 rad/s (DESIGN.md §3)
+  damping_ratio: 0.7          # zeta_v (DESIGN.md §3)
+
+# Cylinder pins (law of cosines): one pin on the proximal body at distance `pin_base` from the
+# joint, one on the driven link at `pin_link`; the angle between the two pin rays is
+# angle_offset + q. Pins are chosen so that each stroke covers its joint range with a moment arm
+# >= 40 mm throughout (checked by the tests); closed length and stroke leave a 0.5 mm clearance at
+# each joint limit, where the end stops sit.
+cylinders:
+  boom:                       # drives q1 (joint 1)
+    bore: 0.040               # DESIGN.md §3
+    rod: 0.025                # DESIGN.md §3
+    pin_base: 0.30            # assumed: pin on the crane base, 0.30 m from joint 1
+    pin_link: 0.15            # assumed: pin on the boom, 0.15 m from joint 1
+    angle_offset: 0.7853981634  # 45 deg: the pin angle spans 45..135 deg, arm 76..149 mm
+    closed_length: 0.2205     # m; l(q1 = 0) = 0.22100
+    stroke: 0.1995            # m; l(q1 = 90 deg) = 0.41970
+    dead_volume_a: 1.0e-4     # m^3, hoses and ports (DESIGN.md §3)
+    dead_volume_b: 1.0e-4
+    leakage: 1.0e-13          # m^3/(s Pa) piston-seal leakage A -> B (assumed: 0.03 L/min at 5 MPa)
+    coulomb_friction: 100.0   # N (DESIGN.md §3)
+    viscous_friction: 2000.0  # N s/m (DESIGN.md §3)
+    valve_nominal_flow: 8.3333e-5     # Q_N = 5 L/min at dp_N per land (DESIGN.md §3)
+    valve_nominal_pressure_drop: 3.5e6  # dp_N (DESIGN.md §3)
+  knuckle:                    # drives q2 (joint 2)
+    bore: 0.032
+    rod: 0.020
+    pin_base: 0.25            # assumed: pin on the boom, 0.25 m from joint 2
+    pin_link: 0.12            # assumed: pin on link 2, 0.12 m from joint 2
+    angle_offset: 0.5672320069  # 32.5 deg: pin angle 32.5..147.5 deg, arm 45..120 mm
+    closed_length: 0.1617     # l(q2 = 0) = 0.16220
+    stroke: 0.1959            # l(q2 = 115 deg) = 0.35710
+    dead_volume_a: 1.0e-4
+    dead_volume_b: 1.0e-4
+    leakage: 1.0e-13
+    coulomb_friction: 100.0
+    viscous_friction: 2000.0
+    valve_nominal_flow: 6.6667e-5     # 4 L/min (DESIGN.md §3)
+    valve_nominal_pressure_drop: 3.5e6
+  telescope:                  # drives q3 directly (moment arm 1)
+    bore: 0.025
+    rod: 0.016
+    pin_base: 0.0             # unused for the prismatic joint
+    pin_link: 0.0
+    angle_offset: 0.0
+    closed_length: -0.0005    # cylinder extension x = q3 - closed_length
+    stroke: 0.501
+    dead_volume_a: 1.0e-4
+    dead_volume_b: 1.0e-4
+    leakage: 1.0e-13
+    coulomb_friction: 100.0
+    viscous_friction: 2000.0
+    valve_nominal_flow: 6.6667e-5     # 4 L/min (DESIGN.md §3)
+    valve_nominal_pressure_drop: 3.5e6
+
+friction:
+  coulomb_velocity: 0.01      # m/s; tanh smoothing of Coulomb friction (stick band, assumed)
+
+end_stops:
+  stiffness: 2.0e6            # N/m at the cylinder; stiff rubber stop (assumed)
+  damping: 2.0e3              # N s/m (assumed; about 0.3 of critical on the telescope)
+
+kinematic:                    # the fast "kinematic" model tier (DESIGN.md §2)
+  velocity_lag: 0.03          # s, first-order lag of joint velocity behind the valve's
+                              # steady-state velocity; about 2/omega_h of the boom's oil spring
+                              # (omega_h ≈ 66 rad/s for the nominal rig)
+
+platform:
+  heave_limit: 0.30           # m, E-Motion 1500 class Stewart platform (DESIGN.md §3)
+
+sensors:
+  encoder_resolution: 1.5339808e-4   # rad per count: 4 * 10240 counts/rev quadrature (assumed)
+  encoder_velocity_noise: 2.0e-3     # rad/s, std of the drive's velocity estimate (assumed)
+  potentiometer_noise: 2.0e-4        # m, std (0.04 % of 0.5 m, assumed)
+  potentiometer_velocity_noise: 2.0e-3  # m/s
+  imu_angle_noise: 1.7e-3            # rad, std (0.1 deg, assumed)
+  imu_rate_noise: 5.0e-3             # rad/s, std (gyro white noise, assumed)
+  imu_bias_max: 3.5e-3               # rad; a per-episode angle bias drawn in +-0.2 deg (assumed)
+  pressure_noise: 2.0e4              # Pa, std (0.1 % of a 20 MPa transducer, assumed)
+  mru_heave_noise: 5.0e-3            # m, std (typical MRU heave accuracy 5 cm or 5 %, scaled)
+  mru_heave_rate_noise: 5.0e-3       # m/s, std
+
+workspace:                    # targets the rig must hold with margin to every joint limit
+  targets:                    # local frame, m: the paper's line ends and the extremes of
+    - [1.0, 1.0]              #   scenario C's local reference (global [1, 1] -/+ 0.15 m heave)
+    - [1.4, 0.7]
+    - [1.0, 0.85]
+    - [1.0, 1.15]
+  margin: 0.2                 # fraction of each joint range kept free at both ends

@@ -1,0 +1,194 @@
+"""Cylinder geometry, servo-valve orifice flows and chamber pressure dynamics.
+
+Numba-compiled scalar functions reading the packed parameter vector of
+:mod:`heave_gym.model.layout`. Pressures are absolute (Pa), flows m³/s, forces N.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from heave_gym.model.layout import (
+    C_AA,
+    C_AB,
+    C_DPN,
+    C_FC,
+    C_FV,
+    C_LCLOSED,
+    C_LEAK,
+    C_PINA,
+    C_PINB,
+    C_QN,
+    C_STROKE,
+    C_TH0,
+    C_V0A,
+    C_V0B,
+    CYL_STRIDE,
+    P_BETA,
+    P_CYL,
+    P_ES_C,
+    P_ES_K,
+    P_FRIC_V,
+    P_PLAM,
+    P_PS,
+    P_PT,
+    P_SW_DAMPING,
+    P_SW_FRICTION,
+    P_SW_LEAKAGE,
+)
+
+__all__ = [
+    "chamber_rates",
+    "cylinder_force",
+    "cylinder_geometry",
+    "orifice",
+    "quasi_static_actuator",
+    "valve_flows",
+]
+
+
+@njit(cache=True, inline="always")
+def cylinder_geometry(p: np.ndarray, joint: int, q: float) -> tuple[float, float]:
+    """Cylinder extension x (m) and moment arm r = dx/dq (m/rad, or 1) of ``joint`` at ``q``.
+
+    Revolute joints (0, 1): law of cosines between the two pins, l = √(a² + b² − 2ab cos θ),
+    θ = θ0 + q, r = ab sin θ / l. Telescope (2): the cylinder acts along the joint, l = q.
+    """
+    base = P_CYL + joint * CYL_STRIDE
+    if joint == 2:
+        return q - p[base + C_LCLOSED], 1.0
+    a = p[base + C_PINA]
+    b = p[base + C_PINB]
+    theta = p[base + C_TH0] + q
+    length = math.sqrt(a * a + b * b - 2.0 * a * b * math.cos(theta))
+    return length - p[base + C_LCLOSED], a * b * math.sin(theta) / length
+
+
+@njit(cache=True, inline="always")
+def orifice(dp: float, dp_lam: float) -> float:
+    """Signed square root of a pressure drop with a smooth laminar core (√Pa).
+
+    f(Δp) = Δp / (Δp² + Δp_lam²)^¼ → sign(Δp) √|Δp| for |Δp| ≫ Δp_lam (turbulent orifice,
+    eq. 17) and linear near zero, as real orifices are; it keeps ∂Q/∂p finite at Δp = 0.
+    """
+    return dp / math.sqrt(math.sqrt(dp * dp + dp_lam * dp_lam))
+
+
+@njit(cache=True, inline="always")
+def valve_flows(
+    p: np.ndarray, joint: int, u: float, p_a: float, p_b: float
+) -> tuple[float, float, float]:
+    """Flows into chambers A and B and out of the supply port (m³/s) at spool position ``u``.
+
+    A 4-way critically centred valve with symmetric lands (eq. 17 for each land):
+    u ≥ 0: P→A and B→T; u < 0: A→T and P→B. ``u`` is clipped to the spool stroke [−1, 1].
+    """
+    base = P_CYL + joint * CYL_STRIDE
+    gain = p[base + C_QN] / math.sqrt(p[base + C_DPN])
+    ps = p[P_PS]
+    pt = p[P_PT]
+    lam = p[P_PLAM]
+    u = min(max(u, -1.0), 1.0)
+    if u >= 0.0:
+        q_a = gain * u * orifice(ps - p_a, lam)
+        q_b = -gain * u * orifice(p_b - pt, lam)
+        return q_a, q_b, q_a
+    q_a = gain * u * orifice(p_a - pt, lam)
+    q_b = -gain * u * orifice(ps - p_b, lam)
+    return q_a, q_b, q_b
+
+
+@njit(cache=True, inline="always")
+def cylinder_force(p: np.ndarray, joint: int, x: float, xd: float, p_a: float, p_b: float) -> float:
+    """Net piston force (N): pressure force − friction + end-stop force.
+
+    Friction is Coulomb (tanh-smoothed) plus viscous. The end stops are stiff spring-dampers at
+    x = 0 and x = stroke that only push (a stop never pulls the piston back).
+    """
+    base = P_CYL + joint * CYL_STRIDE
+    force = p_a * p[base + C_AA] - p_b * p[base + C_AB]
+    force -= p[P_SW_FRICTION] * (
+        p[base + C_FC] * math.tanh(xd / p[P_FRIC_V]) + p[base + C_FV] * xd
+    )
+    stroke = p[base + C_STROKE]
+    c_stop = p[P_ES_C] * p[P_SW_DAMPING]
+    if x < 0.0:
+        force += max(0.0, -p[P_ES_K] * x - c_stop * xd)
+    elif x > stroke:
+        force += min(0.0, -p[P_ES_K] * (x - stroke) - c_stop * xd)
+    return force
+
+
+@njit(cache=True, inline="always")
+def chamber_rates(
+    p: np.ndarray,
+    joint: int,
+    x: float,
+    xd: float,
+    q_a: float,
+    q_b: float,
+    p_a: float,
+    p_b: float,
+    p_relief: float,
+) -> tuple[float, float]:
+    """ṗ_A, ṗ_B (Pa/s) from flow continuity with bulk modulus β and piston leakage A→B.
+
+    V_A = V_A0 + A_A x, V_B = V_B0 + A_B (s − x). An ideal relief valve holds each chamber at or
+    below ``p_relief`` and an ideal anti-cavitation check valve at or above tank pressure: at a
+    bound the rate that would cross it is set to zero.
+    """
+    base = P_CYL + joint * CYL_STRIDE
+    beta = p[P_BETA]
+    area_a = p[base + C_AA]
+    area_b = p[base + C_AB]
+    # Volumes never below the dead volumes, even when an end stop is slightly overrun.
+    stroke = p[base + C_STROKE]
+    xc = min(max(x, 0.0), stroke)
+    vol_a = p[base + C_V0A] + area_a * xc
+    vol_b = p[base + C_V0B] + area_b * (stroke - xc)
+    leak = p[P_SW_LEAKAGE] * p[base + C_LEAK] * (p_a - p_b)
+    dpa = beta / vol_a * (q_a - area_a * xd - leak)
+    dpb = beta / vol_b * (q_b + area_b * xd + leak)
+    pt = p[P_PT]
+    if (p_a >= p_relief and dpa > 0.0) or (p_a <= pt and dpa < 0.0):
+        dpa = 0.0
+    if (p_b >= p_relief and dpb > 0.0) or (p_b <= pt and dpb < 0.0):
+        dpb = 0.0
+    return dpa, dpb
+
+
+@njit(cache=True, inline="always")
+def quasi_static_actuator(
+    p: np.ndarray, joint: int, u: float, load: float
+) -> tuple[float, float, float, float]:
+    """Steady-state cylinder velocity (m/s), chamber pressures (Pa) and supply flow (m³/s).
+
+    The paper's steady-state assumption (eq. 16–18) for a differential cylinder pushing
+    ``load`` (N, the piston force needed): both lands carry the same flow ratio, so with
+    α = A_B/A_A, u ≥ 0 gives p_B − p_T = α² (p_S − p_A), u < 0 gives p_S − p_B = α² (p_A − p_T);
+    with the force balance p_A A_A − p_B A_B = load this fixes both pressures, and the velocity
+    follows from eq. 17. A load beyond the valve's pressure range stalls the cylinder.
+    """
+    base = P_CYL + joint * CYL_STRIDE
+    area_a = p[base + C_AA]
+    area_b = p[base + C_AB]
+    gain = p[base + C_QN] / math.sqrt(p[base + C_DPN])
+    ps = p[P_PS]
+    pt = p[P_PT]
+    lam = p[P_PLAM]
+    alpha2 = (area_b / area_a) ** 2
+    u = min(max(u, -1.0), 1.0)
+    if u >= 0.0:
+        p_a = (load + area_b * (pt + alpha2 * ps)) / (area_a + alpha2 * area_b)
+        p_a = min(max(p_a, pt), ps)
+        p_b = pt + alpha2 * (ps - p_a)
+        flow = gain * u * orifice(ps - p_a, lam)
+        return flow / area_a, p_a, p_b, flow
+    p_a = (load + area_b * (ps + alpha2 * pt)) / (area_a + alpha2 * area_b)
+    p_a = min(max(p_a, pt), ps)
+    p_b = ps - alpha2 * (p_a - pt)
+    flow_a = gain * u * orifice(p_a - pt, lam)
+    return flow_a / area_a, p_a, p_b, -flow_a * area_b / area_a

@@ -1,0 +1,94 @@
+"""Planar kinematics of the crane in the local frame L (eq. 2–6 of the paper).
+
+Frame L has its origin at joint 1, axis 1 horizontal toward the tool and axis 2 up. Joint
+variables: q1 boom angle from horizontal (rad), q2 knuckle angle (rad; link 2's absolute angle is
+``q1 - q2``), q3 telescope extension (m). The tool point P is the pendulum hinge.
+
+All functions are numba-compiled scalar functions (no allocation), so the kernel and the
+controllers call the same code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["forward", "jacobian", "jacobian_array", "jdot_qdot", "tool_point_velocity"]
+
+
+@njit(cache=True, inline="always")
+def forward(q1: float, q2: float, q3: float, L1: float, L2: float) -> tuple[float, float]:
+    """Tool point (x_P1, x_P2) in frame L (m), eq. 2–3."""
+    reach = L2 + q3
+    phi = q1 - q2
+    return (
+        L1 * math.cos(q1) + reach * math.cos(phi),
+        L1 * math.sin(q1) + reach * math.sin(phi),
+    )
+
+
+@njit(cache=True, inline="always")
+def jacobian(
+    q1: float, q2: float, q3: float, L1: float, L2: float
+) -> tuple[float, float, float, float, float, float]:
+    """Entries (J11, J12, J13, J21, J22, J23) of J = ∂x_P/∂q, eq. 6 (m/rad and -)."""
+    reach = L2 + q3
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
+    return (
+        -L1 * s1 - reach * s12,
+        reach * s12,
+        c12,
+        L1 * c1 + reach * c12,
+        -reach * c12,
+        s12,
+    )
+
+
+@njit(cache=True, inline="always")
+def jdot_qdot(
+    q1: float,
+    q2: float,
+    q3: float,
+    qd1: float,
+    qd2: float,
+    qd3: float,
+    L1: float,
+    L2: float,
+) -> tuple[float, float]:
+    """The velocity-product term J̇ q̇ of the tool-point acceleration (m/s²).
+
+    ẍ_P = J q̈ + J̇ q̇, with φ = q1 − q2 the absolute angle of links 2 and 3.
+    """
+    reach = L2 + q3
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
+    phid = qd1 - qd2
+    return (
+        -L1 * c1 * qd1 * qd1 - reach * c12 * phid * phid - 2.0 * s12 * phid * qd3,
+        -L1 * s1 * qd1 * qd1 - reach * s12 * phid * phid + 2.0 * c12 * phid * qd3,
+    )
+
+
+@njit(cache=True, inline="always")
+def tool_point_velocity(
+    q1: float,
+    q2: float,
+    q3: float,
+    qd1: float,
+    qd2: float,
+    qd3: float,
+    L1: float,
+    L2: float,
+) -> tuple[float, float]:
+    """ẋ_P = J q̇ in frame L (m/s), eq. 5."""
+    j11, j12, j13, j21, j22, j23 = jacobian(q1, q2, q3, L1, L2)
+    return j11 * qd1 + j12 * qd2 + j13 * qd3, j21 * qd1 + j22 * qd2 + j23 * qd3
+
+
+def jacobian_array(q: np.ndarray, L1: float, L2: float) -> np.ndarray:
+    """J(q) as a 2×3 array for one joint vector ``q`` = (q1, q2, q3) (for tests and plots)."""
+    j = jacobian(float(q[0]), float(q[1]), float(q[2]), L1, L2)
+    return np.array([[j[0], j[1], j[2]], [j[3], j[4], j[5]]])

@@ -1,0 +1,116 @@
+"""Flat array layouts shared by the compiled kernel and its Python callers.
+
+The numba kernel works on plain float64 arrays. This module fixes what each column means and
+packs a :class:`~heave_gym.params.RigParams` into one parameter vector, so the physics reads
+``p[P_L1]`` rather than attribute lookups.
+
+State of one rig (both model tiers), columns of ``state``:
+
+===========  =====================================================  ============
+columns      meaning                                                unit
+===========  =====================================================  ============
+0..3         q1 boom, q2 knuckle, q3 telescope, q4 pendulum         rad, rad, m, rad
+4..7         their rates                                            rad/s, m/s
+8..10        spool positions u (boom, knuckle, telescope)           - (|u| ≤ 1)
+11..13       spool rates                                            1/s
+14..16       piston-side chamber pressures p_A                      Pa
+17..19       rod-side chamber pressures p_B                         Pa
+===========  =====================================================  ============
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from heave_gym.params import RigParams
+
+# --- state columns -------------------------------------------------------------------------
+S_Q = 0  # q1..q4
+S_QD = 4  # q1..q4 rates
+S_U = 8  # spool positions
+S_UD = 11  # spool rates
+S_PA = 14  # piston-side pressures
+S_PB = 17  # rod-side pressures
+N_STATE = 20
+
+# --- parameter vector ----------------------------------------------------------------------
+P_G = 0
+P_L1, P_M1, P_COM1, P_I1 = 1, 2, 3, 4
+P_L2, P_M2, P_COM2, P_I2 = 5, 6, 7, 8
+P_L3, P_M3, P_COM3TIP, P_I3 = 9, 10, 11, 12
+P_MC, P_LC, P_JC, P_BC = 13, 14, 15, 16
+P_QLO = 17  # 3 lower joint limits
+P_QHI = 20  # 3 upper joint limits
+P_PS, P_PT, P_PRELIEF, P_BETA, P_PLAM = 23, 24, 25, 26, 27
+P_WV, P_ZV = 28, 29
+P_FRIC_V = 30  # Coulomb smoothing velocity
+P_ES_K, P_ES_C = 31, 32
+P_HEAVE_LIMIT = 33
+P_KIN_LAG = 34
+P_CYL = 35  # start of the three cylinder blocks
+CYL_STRIDE = 14
+# offsets inside one cylinder block
+C_AA, C_AB, C_PINA, C_PINB, C_TH0, C_LCLOSED, C_STROKE = 0, 1, 2, 3, 4, 5, 6
+C_V0A, C_V0B, C_LEAK, C_FC, C_FV, C_QN, C_DPN = 7, 8, 9, 10, 11, 12, 13
+# Switches, 1.0 = on. The energy-balance validation turns dissipation off through them.
+P_SW_FRICTION = P_CYL + 3 * CYL_STRIDE  # cylinder friction
+P_SW_LEAKAGE = P_SW_FRICTION + 1  # piston leakage
+P_SW_DAMPING = P_SW_FRICTION + 2  # pendulum hinge damping and end-stop damping
+N_PARAMS = P_SW_FRICTION + 3
+
+
+def cylinder_index(joint: int, offset: int) -> int:
+    """Index of ``offset`` (a ``C_*`` constant) of cylinder ``joint`` (0, 1, 2) in the vector."""
+    return P_CYL + joint * CYL_STRIDE + offset
+
+
+def pack_params(rig: RigParams) -> np.ndarray:
+    """Pack ``rig`` into the float64 parameter vector the kernel reads (length ``N_PARAMS``)."""
+    p = np.zeros(N_PARAMS)
+    p[P_G] = rig.gravity
+    boom, knuckle, tele = rig.links.boom, rig.links.knuckle, rig.links.telescope
+    p[P_L1], p[P_M1], p[P_COM1], p[P_I1] = boom.length, boom.mass, boom.com, boom.inertia
+    p[P_L2], p[P_M2], p[P_COM2], p[P_I2] = knuckle.length, knuckle.mass, knuckle.com, knuckle.inertia
+    p[P_L3], p[P_M3], p[P_COM3TIP], p[P_I3] = tele.length, tele.mass, tele.com_from_tip, tele.inertia
+    pend = rig.pendulum
+    p[P_MC], p[P_LC], p[P_JC], p[P_BC] = pend.mass, pend.length, pend.inertia, pend.damping
+    for j, (lo, hi) in enumerate(rig.joint_limits.as_list()):
+        p[P_QLO + j], p[P_QHI + j] = lo, hi
+    hyd = rig.hydraulics
+    p[P_PS], p[P_PT], p[P_PRELIEF] = hyd.supply_pressure, hyd.tank_pressure, hyd.relief_pressure
+    p[P_BETA], p[P_PLAM] = hyd.bulk_modulus, hyd.laminar_pressure
+    p[P_WV], p[P_ZV] = rig.valve.natural_frequency, rig.valve.damping_ratio
+    p[P_FRIC_V] = rig.friction.coulomb_velocity
+    p[P_ES_K], p[P_ES_C] = rig.end_stops.stiffness, rig.end_stops.damping
+    p[P_HEAVE_LIMIT] = rig.platform.heave_limit
+    p[P_KIN_LAG] = rig.kinematic.velocity_lag
+    for j, cyl in enumerate(rig.cylinders.as_list()):
+        block = [
+            cyl.area_a,
+            cyl.area_b,
+            cyl.pin_base,
+            cyl.pin_link,
+            cyl.angle_offset,
+            cyl.closed_length,
+            cyl.stroke,
+            cyl.dead_volume_a,
+            cyl.dead_volume_b,
+            cyl.leakage,
+            cyl.coulomb_friction,
+            cyl.viscous_friction,
+            cyl.valve_nominal_flow,
+            cyl.valve_nominal_pressure_drop,
+        ]
+        start = P_CYL + j * CYL_STRIDE
+        p[start : start + CYL_STRIDE] = block
+    p[P_SW_FRICTION] = p[P_SW_LEAKAGE] = p[P_SW_DAMPING] = 1.0
+    return p
+
+
+def without_dissipation(p: np.ndarray) -> np.ndarray:
+    """A copy of parameter vector ``p`` with friction, leakage and all damping switched off."""
+    out = np.array(p, dtype=np.float64, copy=True)
+    out[..., P_SW_FRICTION] = 0.0
+    out[..., P_SW_LEAKAGE] = 0.0
+    out[..., P_SW_DAMPING] = 0.0
+    return out

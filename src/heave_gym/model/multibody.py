@@ -1,0 +1,159 @@
+"""Rigid-body dynamics of links 1–3 and the pendulum as one 4-DOF system.
+
+    M(q) q̈ + c(q, q̇) + G(q) (g + z̈) = τ
+
+in the local frame L, whose vertical acceleration z̈ acts as extra gravity. Each body's CoM
+position p_i(q) is written explicitly; with the CoM Jacobian J_i = ∂p_i/∂q and the constant
+angular Jacobian w_i (planar bodies), Newton–Euler projected on the joints gives
+
+    M = Σ m_i J_iᵀ J_i + I_i w_iᵀ w_i,   c = Σ m_i J_iᵀ (J̇_i q̇),   G = Σ m_i ∂y_i/∂q,
+
+which is the Lagrangian result without symbolic differentiation. Bodies: 1 boom (angle q1),
+2 link 2 (angle q1 − q2), 3 telescope beam (angle q1 − q2, sliding by q3), 4 pendulum (absolute
+angle q4 from the downward vertical, hinged at the tool point P).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from heave_gym.model.layout import (
+    P_COM1,
+    P_COM2,
+    P_COM3TIP,
+    P_I1,
+    P_I2,
+    P_I3,
+    P_JC,
+    P_L1,
+    P_L2,
+    P_LC,
+    P_M1,
+    P_M2,
+    P_M3,
+    P_MC,
+)
+
+__all__ = ["mass_matrix_and_bias", "solve_spd4"]
+
+
+@njit(cache=True, inline="always")
+def _add_body(
+    M: np.ndarray,
+    bias: np.ndarray,
+    mass: float,
+    j0x: float,
+    j0y: float,
+    j1x: float,
+    j1y: float,
+    j2x: float,
+    j2y: float,
+    j3x: float,
+    j3y: float,
+    ax: float,
+    ay: float,
+    g_eff: float,
+) -> None:
+    """Accumulate one body's translational part: J columns (jkx, jky), J̇q̇ = (ax, ay)."""
+    jx = (j0x, j1x, j2x, j3x)
+    jy = (j0y, j1y, j2y, j3y)
+    for r in range(4):
+        for c in range(r, 4):
+            M[r, c] += mass * (jx[r] * jx[c] + jy[r] * jy[c])
+        # velocity-product and gravity terms (gravity acts along −y of frame L)
+        bias[r] += mass * (jx[r] * ax + jy[r] * (ay + g_eff))
+
+
+@njit(cache=True)
+def mass_matrix_and_bias(
+    p: np.ndarray, q: np.ndarray, qd: np.ndarray, g_eff: float, M: np.ndarray, bias: np.ndarray
+) -> None:
+    """Fill ``M`` (4×4, kg m² / kg m / kg) and ``bias`` = c + G g_eff (N m, N) in place.
+
+    ``q``, ``qd`` hold at least four entries (q1..q4 and rates); ``g_eff`` = g + z̈ (m/s²).
+    """
+    L1 = p[P_L1]
+    L2 = p[P_L2]
+    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    qd1, qd2, qd3, qd4 = qd[0], qd[1], qd[2], qd[3]
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
+    s4, c4 = math.sin(q4), math.cos(q4)
+    phid = qd1 - qd2
+    for r in range(4):
+        bias[r] = 0.0
+        for c in range(4):
+            M[r, c] = 0.0
+
+    # body 1: boom, CoM at com1 along e1 = (c1, s1); n1 = (−s1, c1)
+    d1 = p[P_COM1]
+    _add_body(
+        M, bias, p[P_M1],
+        -d1 * s1, d1 * c1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        -d1 * c1 * qd1 * qd1, -d1 * s1 * qd1 * qd1, g_eff,
+    )  # fmt: skip
+    # body 2: link 2, CoM at joint 2 + com2 e12
+    d2 = p[P_COM2]
+    acc_e1x = -L1 * c1 * qd1 * qd1
+    acc_e1y = -L1 * s1 * qd1 * qd1
+    _add_body(
+        M, bias, p[P_M2],
+        -L1 * s1 - d2 * s12, L1 * c1 + d2 * c12, d2 * s12, -d2 * c12, 0.0, 0.0, 0.0, 0.0,
+        acc_e1x - d2 * c12 * phid * phid, acc_e1y - d2 * s12 * phid * phid, g_eff,
+    )  # fmt: skip
+    # body 3: telescope beam, CoM at joint 2 + d3 e12 with d3 = L2 + q3 − com_from_tip
+    d3 = L2 + q3 - p[P_COM3TIP]
+    _add_body(
+        M, bias, p[P_M3],
+        -L1 * s1 - d3 * s12, L1 * c1 + d3 * c12, d3 * s12, -d3 * c12, c12, s12, 0.0, 0.0,
+        acc_e1x - d3 * c12 * phid * phid - 2.0 * s12 * phid * qd3,
+        acc_e1y - d3 * s12 * phid * phid + 2.0 * c12 * phid * qd3,
+        g_eff,
+    )  # fmt: skip
+    # body 4: pendulum CoM C = P + L_C (sin q4, −cos q4), P = joint 2 + (L2 + q3) e12
+    reach = L2 + q3
+    lc = p[P_LC]
+    _add_body(
+        M, bias, p[P_MC],
+        -L1 * s1 - reach * s12, L1 * c1 + reach * c12, reach * s12, -reach * c12, c12, s12,
+        lc * c4, lc * s4,
+        acc_e1x - reach * c12 * phid * phid - 2.0 * s12 * phid * qd3 - lc * s4 * qd4 * qd4,
+        acc_e1y - reach * s12 * phid * phid + 2.0 * c12 * phid * qd3 + lc * c4 * qd4 * qd4,
+        g_eff,
+    )  # fmt: skip
+    # rotational inertias about the CoMs: ω1 = q̇1, ω2 = ω3 = q̇1 − q̇2, ω4 = q̇4
+    i1 = p[P_I1]
+    i23 = p[P_I2] + p[P_I3]
+    M[0, 0] += i1 + i23
+    M[0, 1] -= i23
+    M[1, 1] += i23
+    M[3, 3] += p[P_JC]
+    for r in range(4):
+        for c in range(r):
+            M[r, c] = M[c, r]
+
+
+@njit(cache=True)
+def solve_spd4(M: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
+    """Solve M out = rhs for a symmetric positive definite 4×4 M by Cholesky (no allocation)."""
+    l00 = math.sqrt(M[0, 0])
+    l10 = M[1, 0] / l00
+    l20 = M[2, 0] / l00
+    l30 = M[3, 0] / l00
+    l11 = math.sqrt(M[1, 1] - l10 * l10)
+    l21 = (M[2, 1] - l20 * l10) / l11
+    l31 = (M[3, 1] - l30 * l10) / l11
+    l22 = math.sqrt(M[2, 2] - l20 * l20 - l21 * l21)
+    l32 = (M[3, 2] - l30 * l20 - l31 * l21) / l22
+    l33 = math.sqrt(M[3, 3] - l30 * l30 - l31 * l31 - l32 * l32)
+    y0 = rhs[0] / l00
+    y1 = (rhs[1] - l10 * y0) / l11
+    y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22
+    y3 = (rhs[3] - l30 * y0 - l31 * y1 - l32 * y2) / l33
+    out[3] = y3 / l33
+    out[2] = (y2 - l32 * out[3]) / l22
+    out[1] = (y1 - l21 * out[2] - l31 * out[3]) / l11
+    out[0] = (y0 - l10 * out[1] - l20 * out[2] - l30 * out[3]) / l00

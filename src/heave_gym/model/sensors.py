@@ -1,0 +1,468 @@
+"""The crane's sensor suite, batched over N rigs and compiled with numba (DESIGN.md §2, Sensors).
+
+Each rig's measurement is a float64 row of ``N_MEAS = 16`` columns:
+
+========  ===============  ====================================================  ======
+column    constant         sensor                                                unit
+========  ===============  ====================================================  ======
+0, 1      ``M_Q + 0, 1``   q1, q2: quadrature encoders, quantised, noise-free    rad
+2         ``M_Q + 2``      q3: linear potentiometer, Gaussian noise              m
+3, 4      ``M_QD + 0, 1``  q̇1, q̇2: the drive's velocity estimate, Gaussian       rad/s
+5         ``M_QD + 2``     q̇3: potentiometer-derived rate, Gaussian              m/s
+6         ``M_Q4``         q4: IMU angle, per-episode bias + Gaussian            rad
+7         ``M_Q4D``        q̇4: IMU (gyro) rate, Gaussian                         rad/s
+8..10     ``M_PA + j``     p_A (boom, knuckle, telescope): transducers, Gaussian  Pa
+11..13    ``M_PB + j``     p_B (boom, knuckle, telescope): transducers, Gaussian  Pa
+14        ``M_HEAVE``      z: MRU platform heave, Gaussian                       m
+15        ``M_HEAVE_RATE`` ż: MRU platform heave rate, Gaussian                  m/s
+========  ===============  ====================================================  ======
+
+Noise switch. With ``noise_on=False`` every column is the exact true value (the IMU bias is
+not applied either), except q1 and q2, which stay quantised to ``encoder_resolution`` because
+quantisation is what an encoder *is*, not noise. ``encoder_resolution = 0`` means an ideal,
+unquantised encoder. Quantisation rounds to the nearest count, ties to even (``np.rint``).
+
+Randomness. The noise is a pure function of ``(key, step, column)``: each rig carries a uint64
+``key`` (drawn at reset with :func:`draw_key` from the env's seeded Generator) and a step
+counter. A rig's measurement therefore does not depend on which batch it is in, on its row,
+or on how many other rigs are simulated, and no generator state has to be carried around. The
+generator is counter-based: a keyed 64-bit bijection (three rounds of the splitmix64 finaliser,
+each with its own round key) of the block ``counter << 18 | stream << 16 | channel``, turned into
+53-bit uniforms and Box–Muller normals. :func:`uniform01` and :func:`standard_normal` are public
+for reuse (e.g. process noise). The sensors use normal channels ``0 .. N_MEAS - 1`` (channel = the
+measurement column); other users should take channels ``>= N_MEAS`` or a different key.
+Limits: ``0 <= channel < 2**16`` and ``0 <= counter < 2**46`` (higher bits are discarded).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from heave_gym.model.layout import N_STATE, S_PA, S_PB, S_Q, S_QD
+from heave_gym.params import SensorParams
+
+__all__ = [
+    "COLUMNS",
+    "MAX_CHANNEL",
+    "MAX_COUNTER",
+    "M_HEAVE",
+    "M_HEAVE_RATE",
+    "M_PA",
+    "M_PB",
+    "M_Q",
+    "M_Q4",
+    "M_Q4D",
+    "M_QD",
+    "N_MEAS",
+    "N_SENSOR_PARAMS",
+    "SV_ENCODER_RESOLUTION",
+    "SV_IMU_BIAS_MAX",
+    "SV_STD",
+    "column_names",
+    "column_units",
+    "draw_imu_bias",
+    "draw_key",
+    "measure",
+    "measure_batch",
+    "measure_row",
+    "sensor_vector",
+    "standard_normal",
+    "uniform01",
+]
+
+# --- measurement columns -------------------------------------------------------------------
+M_Q = 0  # q1 (encoder), q2 (encoder), q3 (potentiometer)
+M_QD = 3  # q̇1, q̇2, q̇3
+M_Q4 = 6  # pendulum angle (IMU)
+M_Q4D = 7  # pendulum rate (IMU gyro)
+M_PA = 8  # piston-side pressures, boom/knuckle/telescope
+M_PB = 11  # rod-side pressures
+M_HEAVE = 14  # platform heave z (MRU)
+M_HEAVE_RATE = 15  # platform heave rate ż (MRU)
+N_MEAS = 16
+
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("q1", "rad"),
+    ("q2", "rad"),
+    ("q3", "m"),
+    ("q1_rate", "rad/s"),
+    ("q2_rate", "rad/s"),
+    ("q3_rate", "m/s"),
+    ("q4", "rad"),
+    ("q4_rate", "rad/s"),
+    ("p_a_boom", "Pa"),
+    ("p_a_knuckle", "Pa"),
+    ("p_a_telescope", "Pa"),
+    ("p_b_boom", "Pa"),
+    ("p_b_knuckle", "Pa"),
+    ("p_b_telescope", "Pa"),
+    ("heave", "m"),
+    ("heave_rate", "m/s"),
+)
+"""(name, SI unit) of each measurement column, in column order."""
+
+# --- sensor parameter vector -----------------------------------------------------------------
+SV_STD = 0  # N_MEAS entries: the noise std of each column, in that column's unit (0 = exact)
+SV_ENCODER_RESOLUTION = SV_STD + N_MEAS  # rad per count; 0 = no quantisation
+SV_IMU_BIAS_MAX = SV_ENCODER_RESOLUTION + 1  # rad; the bias is drawn in ±this at reset
+N_SENSOR_PARAMS = SV_IMU_BIAS_MAX + 1
+
+# --- counter-based generator ---------------------------------------------------------------
+MAX_CHANNEL = 1 << 16  # channels must lie in [0, MAX_CHANNEL)
+MAX_COUNTER = 1 << 46  # counters must lie in [0, MAX_COUNTER)
+
+_M1 = np.uint64(0xBF58476D1CE4E5B9)  # splitmix64 finaliser multipliers (Stafford mix 13)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # 2^64 / φ, for the round-key schedule
+_GOLDEN2 = np.uint64(0xD1B54A32D192ED03)
+_S27, _S30, _S31 = np.uint64(27), np.uint64(30), np.uint64(31)
+_S11, _S16, _S18 = np.uint64(11), np.uint64(16), np.uint64(18)
+_CHANNEL_MASK = np.uint64(0xFFFF)
+_STREAM_UNIFORM = np.uint64(0)  # domain separation: uniforms and the two Box–Muller inputs
+_STREAM_RADIUS = np.uint64(1)  # never share bits even when they share a channel number
+_STREAM_ANGLE = np.uint64(2)
+_TWO_M53 = 1.0 / 9007199254740992.0  # 2^-53
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def _mix64(z: np.uint64) -> np.uint64:
+    """The splitmix64 finaliser: a bijection of uint64 with full avalanche."""
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def _round_keys(key: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """Two further round keys derived from ``key`` (computed once per rig in the kernel)."""
+    k2 = _mix64(key + _GOLDEN)
+    k3 = _mix64(k2 + _GOLDEN2)
+    return k2, k3
+
+
+@njit(cache=True, inline="always")
+def _hash(
+    k1: np.uint64, k2: np.uint64, k3: np.uint64, counter: np.uint64, stream: np.uint64, ch: np.uint64
+) -> np.uint64:
+    """64 random bits for one (counter, stream, channel) block under round keys k1..k3.
+
+    For a fixed key this is a bijection of the block, so distinct blocks never collide; the
+    independent round keys keep keys that differ in a few bits from giving shifted streams.
+    """
+    block = (counter << _S18) | (stream << _S16) | (ch & _CHANNEL_MASK)
+    x = _mix64(block ^ k1)
+    x = _mix64(x ^ k2)
+    return _mix64(x ^ k3)
+
+
+@njit(cache=True, inline="always")
+def _bits_to_unit(x: np.uint64) -> float:
+    """The top 53 bits as a float in [0, 1)."""
+    return float(x >> _S11) * _TWO_M53
+
+
+@njit(cache=True, inline="always")
+def _normal_pair(
+    k1: np.uint64, k2: np.uint64, k3: np.uint64, counter: np.uint64, pair: np.uint64
+) -> tuple[float, float]:
+    """Box–Muller: two independent standard normals (channels 2·pair and 2·pair + 1)."""
+    # +0.5 keeps the radius uniform in the open interval (0, 1), so log() stays finite.
+    u = (float(_hash(k1, k2, k3, counter, _STREAM_RADIUS, pair) >> _S11) + 0.5) * _TWO_M53
+    theta = _TWO_PI * _bits_to_unit(_hash(k1, k2, k3, counter, _STREAM_ANGLE, pair))
+    r = math.sqrt(-2.0 * math.log(u))
+    return r * math.cos(theta), r * math.sin(theta)
+
+
+@njit(cache=True)
+def uniform01(key: np.uint64, counter: np.int64, channel: np.int64) -> float:
+    """A uniform draw in [0, 1) (53-bit resolution) for ``(key, counter, channel)``.
+
+    Parameters
+    ----------
+    key
+        The rig's uint64 key (any integer; it is taken modulo 2^64).
+    counter
+        Step counter, ``0 <= counter < MAX_COUNTER``.
+    channel
+        Channel, ``0 <= channel < MAX_CHANNEL``.
+
+    Returns
+    -------
+    float
+        Dimensionless, in [0, 1); a pure function of the three arguments.
+    """
+    k1 = np.uint64(key)
+    k2, k3 = _round_keys(k1)
+    return _bits_to_unit(
+        _hash(k1, k2, k3, np.uint64(counter), _STREAM_UNIFORM, np.uint64(channel))
+    )
+
+
+@njit(cache=True)
+def standard_normal(key: np.uint64, counter: np.int64, channel: np.int64) -> float:
+    """A standard normal draw (mean 0, std 1) for ``(key, counter, channel)``.
+
+    Channels ``2m`` and ``2m + 1`` are the cosine and sine halves of one Box–Muller pair, which
+    are exactly independent; the kernel uses both halves of each pair at once. Normals and
+    :func:`uniform01` draws on the same channel are independent (separate streams).
+
+    Parameters
+    ----------
+    key, counter, channel
+        As for :func:`uniform01`.
+
+    Returns
+    -------
+    float
+        Dimensionless; a pure function of the three arguments.
+    """
+    k1 = np.uint64(key)
+    k2, k3 = _round_keys(k1)
+    ch = np.uint64(channel)
+    z_cos, z_sin = _normal_pair(k1, k2, k3, np.uint64(counter), ch >> np.uint64(1))
+    return z_sin if ch & np.uint64(1) else z_cos
+
+
+# --- measurement kernel --------------------------------------------------------------------
+
+
+@njit(cache=True)
+def measure_row(
+    x: np.ndarray,
+    heave_z: float,
+    heave_rate: float,
+    key: np.uint64,
+    step: np.int64,
+    imu_bias: float,
+    sensor_vec: np.ndarray,
+    noise_on: bool,
+    out: np.ndarray,
+) -> None:
+    """Measure one rig into ``out`` (length ``N_MEAS``); no checks, no allocation.
+
+    Parameters
+    ----------
+    x
+        The rig's state, length ``N_STATE`` (layout.py; rad, m, rad/s, m/s, Pa).
+    heave_z, heave_rate
+        True platform heave (m) and heave rate (m/s).
+    key, step
+        The rig's noise key and step counter (the generator's counter).
+    imu_bias
+        The episode's IMU angle bias (rad); applied only with ``noise_on``.
+    sensor_vec
+        From :func:`sensor_vector`.
+    noise_on
+        False: exact values (q1, q2 still quantised).
+    out
+        Written in place; units as in the module table.
+    """
+    for j in range(3):
+        out[M_Q + j] = x[S_Q + j]
+        out[M_QD + j] = x[S_QD + j]
+        out[M_PA + j] = x[S_PA + j]
+        out[M_PB + j] = x[S_PB + j]
+    out[M_Q4] = x[S_Q + 3]
+    out[M_Q4D] = x[S_QD + 3]
+    out[M_HEAVE] = heave_z
+    out[M_HEAVE_RATE] = heave_rate
+    if noise_on:
+        k1 = np.uint64(key)
+        k2, k3 = _round_keys(k1)
+        ctr = np.uint64(step)
+        # Column c takes standard_normal(key, step, c); pair 0 (q1, q2) is noise-free.
+        for pair in range(1, N_MEAS // 2):
+            z_cos, z_sin = _normal_pair(k1, k2, k3, ctr, np.uint64(pair))
+            c = 2 * pair
+            out[c] += sensor_vec[SV_STD + c] * z_cos
+            out[c + 1] += sensor_vec[SV_STD + c + 1] * z_sin
+        out[M_Q4] += imu_bias
+    res = sensor_vec[SV_ENCODER_RESOLUTION]
+    if res > 0.0:
+        out[M_Q + 0] = np.rint(out[M_Q + 0] / res) * res
+        out[M_Q + 1] = np.rint(out[M_Q + 1] / res) * res
+
+
+@njit(cache=True)
+def measure_batch(
+    state: np.ndarray,
+    heave: np.ndarray,
+    keys: np.ndarray,
+    step: np.ndarray,
+    imu_bias: np.ndarray,
+    sensor_vec: np.ndarray,
+    noise_on: bool,
+    out: np.ndarray,
+) -> None:
+    """Measure N rigs in place; the compiled kernel (no checks; use :func:`measure` from Python).
+
+    Parameters
+    ----------
+    state
+        (N, N_STATE) float64 true states (layout.py units).
+    heave
+        (N, 2) float64 true platform heave [z (m), ż (m/s)].
+    keys
+        (N,) uint64 per-rig noise keys.
+    step
+        (N,) int64 per-rig step counters.
+    imu_bias
+        (N,) float64 per-rig IMU angle bias (rad).
+    sensor_vec
+        (N_SENSOR_PARAMS,) float64 from :func:`sensor_vector`.
+    noise_on
+        False: exact values (q1, q2 still quantised).
+    out
+        (N, N_MEAS) float64, overwritten; units as in the module table.
+    """
+    for i in range(state.shape[0]):
+        measure_row(
+            state[i],
+            heave[i, 0],
+            heave[i, 1],
+            keys[i],
+            step[i],
+            imu_bias[i],
+            sensor_vec,
+            noise_on,
+            out[i],
+        )
+
+
+# --- Python-side helpers -------------------------------------------------------------------
+
+
+def column_names() -> tuple[str, ...]:
+    """Names of the ``N_MEAS`` measurement columns, in order (see the module table)."""
+    return tuple(name for name, _ in COLUMNS)
+
+
+def column_units() -> tuple[str, ...]:
+    """SI units of the ``N_MEAS`` measurement columns, in order."""
+    return tuple(unit for _, unit in COLUMNS)
+
+
+def sensor_vector(sensor: SensorParams) -> np.ndarray:
+    """Pack ``sensor`` into the float64 vector (length ``N_SENSOR_PARAMS``) the kernel reads.
+
+    ``v[SV_STD + c]`` is the noise std of column ``c`` in its unit (0 for the encoders q1, q2);
+    ``v[SV_ENCODER_RESOLUTION]`` is rad per count; ``v[SV_IMU_BIAS_MAX]`` is rad.
+    """
+    v = np.zeros(N_SENSOR_PARAMS)
+    std = v[SV_STD : SV_STD + N_MEAS]
+    std[M_Q + 2] = sensor.potentiometer_noise
+    std[M_QD + 0] = std[M_QD + 1] = sensor.encoder_velocity_noise
+    std[M_QD + 2] = sensor.potentiometer_velocity_noise
+    std[M_Q4] = sensor.imu_angle_noise
+    std[M_Q4D] = sensor.imu_rate_noise
+    std[M_PA : M_PA + 3] = sensor.pressure_noise
+    std[M_PB : M_PB + 3] = sensor.pressure_noise
+    std[M_HEAVE] = sensor.mru_heave_noise
+    std[M_HEAVE_RATE] = sensor.mru_heave_rate_noise
+    v[SV_ENCODER_RESOLUTION] = sensor.encoder_resolution
+    v[SV_IMU_BIAS_MAX] = sensor.imu_bias_max
+    return v
+
+
+def draw_key(rng: np.random.Generator) -> np.uint64:
+    """A fresh uint64 noise key for one rig (call at reset; consumes one draw of ``rng``)."""
+    return np.uint64(rng.integers(0, 2**64, dtype=np.uint64))
+
+
+def draw_imu_bias(rng: np.random.Generator, sensor: SensorParams) -> float:
+    """The episode's IMU angle bias (rad), uniform in ±``imu_bias_max``; one draw of ``rng``.
+
+    The draw is consumed even when ``imu_bias_max = 0`` so the generator's sequence does not
+    depend on the sensor config.
+    """
+    return float(sensor.imu_bias_max * (2.0 * rng.random() - 1.0))
+
+
+def _as_1d(name: str, value: np.ndarray, n: int, dtype: type) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if dtype is np.uint64:
+        # Any integer dtype is accepted; negative keys are rejected rather than wrapped.
+        if not np.issubdtype(arr.dtype, np.integer):
+            raise ValueError(f"{name}: expected an integer array, got dtype {arr.dtype}")
+        if arr.dtype.kind == "i" and np.any(arr < 0):
+            raise ValueError(f"{name}: expected non-negative integers")
+    elif dtype is np.int64:
+        if not np.issubdtype(arr.dtype, np.integer):
+            raise ValueError(f"{name}: expected an integer array, got dtype {arr.dtype}")
+        if np.any(arr < 0) or np.any(arr >= MAX_COUNTER):
+            raise ValueError(f"{name}: expected integers in [0, 2**46)")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
+def measure(
+    state: np.ndarray,
+    heave: np.ndarray,
+    keys: np.ndarray,
+    step: np.ndarray,
+    imu_bias: np.ndarray,
+    sensor_vec: np.ndarray,
+    noise_on: bool = True,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Checked Python entry point to :func:`measure_batch`.
+
+    Parameters
+    ----------
+    state
+        (N, N_STATE) true states (layout.py units: rad, m, rad/s, m/s, Pa).
+    heave
+        (N, 2) true platform heave [z (m), ż (m/s)].
+    keys
+        (N,) non-negative integer noise keys (uint64 preferred).
+    step
+        (N,) step counters in [0, 2**46).
+    imu_bias
+        (N,) IMU angle biases (rad).
+    sensor_vec
+        (N_SENSOR_PARAMS,) from :func:`sensor_vector`.
+    noise_on
+        False: exact values (q1, q2 still quantised unless the resolution is 0).
+    out
+        Optional (N, N_MEAS) C-contiguous float64 array to fill; allocated when None.
+
+    Returns
+    -------
+    np.ndarray
+        ``out``: (N, N_MEAS) measurements, units as in the module table.
+
+    Raises
+    ------
+    ValueError
+        Naming the offending argument when a shape or dtype is wrong.
+    """
+    state = np.asarray(state, dtype=np.float64)
+    if state.ndim != 2 or state.shape[1] != N_STATE:
+        raise ValueError(f"state: expected shape (N, {N_STATE}), got {state.shape}")
+    n = state.shape[0]
+    state = np.ascontiguousarray(state)
+    heave = np.ascontiguousarray(heave, dtype=np.float64)
+    if heave.shape != (n, 2):
+        raise ValueError(f"heave: expected shape ({n}, 2) for [z, ż], got {heave.shape}")
+    keys = _as_1d("keys", keys, n, np.uint64)
+    step = _as_1d("step", step, n, np.int64)
+    imu_bias = _as_1d("imu_bias", imu_bias, n, np.float64)
+    sensor_vec = np.ascontiguousarray(sensor_vec, dtype=np.float64)
+    if sensor_vec.shape != (N_SENSOR_PARAMS,):
+        raise ValueError(
+            f"sensor_vec: expected shape ({N_SENSOR_PARAMS},), got {sensor_vec.shape}"
+        )
+    if out is None:
+        out = np.empty((n, N_MEAS))
+    elif not isinstance(out, np.ndarray) or out.shape != (n, N_MEAS):
+        shape = getattr(out, "shape", None)
+        raise ValueError(f"out: expected an array of shape ({n}, {N_MEAS}), got {shape}")
+    elif out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ValueError("out: expected a writeable C-contiguous float64 array")
+    measure_batch(state, heave, keys, step, imu_bias, sensor_vec, bool(noise_on), out)
+    return out

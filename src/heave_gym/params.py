@@ -1,0 +1,481 @@
+"""Validated, immutable rig parameters (the leftmost stage of DESIGN.md §1).
+
+The nominal rig lives in ``configs/rig/nominal.yaml``. :func:`load_rig` merges overrides (a
+nested dict or the path of a YAML file) onto it and returns a frozen :class:`RigParams`. Every
+value is in SI units (m, kg, s, rad, Pa, m³/s, N).
+
+Bad input raises :class:`ValueError` whose message names the field path, the value and what
+was expected, e.g. ``links.boom.mass = -1.0: expected a number > 0``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "CylinderParams",
+    "RigParams",
+    "config_dir",
+    "load_rig",
+    "load_servo",
+    "load_yaml",
+    "nominal_rig",
+]
+
+Positive = Annotated[float, Field(gt=0.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+
+CYLINDER_NAMES = ("boom", "knuckle", "telescope")
+JOINT_NAMES = ("q1", "q2", "q3")
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=False)
+
+
+class LinkParams(_Frozen):
+    """A revolute link: length, mass, CoM distance from its proximal joint (m), inertia (kg m²)."""
+
+    length: Positive
+    mass: Positive
+    com: NonNegative
+    inertia: Positive
+
+
+class TelescopeParams(_Frozen):
+    """The telescope's inner beam; its CoM is ``com_from_tip`` (m) back from the tool point."""
+
+    length: Positive
+    mass: Positive
+    com_from_tip: NonNegative
+    inertia: Positive
+
+
+class Links(_Frozen):
+    boom: LinkParams
+    knuckle: LinkParams
+    telescope: TelescopeParams
+
+
+class PendulumParams(_Frozen):
+    """Payload on an unactuated hinge at P: mass (kg), hinge-to-CoM length L_C (m),
+    inertia J_C about the CoM (kg m²), hinge damping b (N m s/rad)."""
+
+    mass: Positive
+    length: Positive
+    inertia: NonNegative
+    damping: NonNegative
+
+    @property
+    def hinge_inertia(self) -> float:
+        """J_P = J_C + m_C L_C² (kg m²), the inertia about the hinge P."""
+        return self.inertia + self.mass * self.length**2
+
+
+class JointLimits(_Frozen):
+    """Mechanical joint limits [lower, upper]: q1, q2 in rad, q3 in m."""
+
+    q1: tuple[float, float]
+    q2: tuple[float, float]
+    q3: tuple[float, float]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointLimits:
+        for name in JOINT_NAMES:
+            lower, upper = getattr(self, name)
+            if not lower < upper:
+                raise ValueError(
+                    f"joint_limits.{name} = [{lower}, {upper}]: expected lower < upper"
+                )
+        return self
+
+    def as_list(self) -> list[tuple[float, float]]:
+        return [self.q1, self.q2, self.q3]
+
+
+class HydraulicParams(_Frozen):
+    """Supply, tank and relief pressure (Pa), effective bulk modulus (Pa), laminar band (Pa)."""
+
+    supply_pressure: Positive
+    tank_pressure: NonNegative
+    relief_pressure: Positive
+    bulk_modulus: Positive
+    laminar_pressure: Positive
+
+    @model_validator(mode="after")
+    def _pressures_ordered(self) -> HydraulicParams:
+        if not self.supply_pressure > self.tank_pressure:
+            raise ValueError(
+                f"hydraulics.supply_pressure = {self.supply_pressure}: expected a value above "
+                f"hydraulics.tank_pressure = {self.tank_pressure}"
+            )
+        if not self.relief_pressure >= self.supply_pressure:
+            raise ValueError(
+                f"hydraulics.relief_pressure = {self.relief_pressure}: expected a value at or "
+                f"above hydraulics.supply_pressure = {self.supply_pressure}"
+            )
+        return self
+
+
+class ValveParams(_Frozen):
+    """Second-order spool dynamics: natural frequency ω_v (rad/s), damping ratio ζ_v (-)."""
+
+    natural_frequency: Positive
+    damping_ratio: Positive
+
+
+class CylinderParams(_Frozen):
+    """One differential cylinder with its servo valve.
+
+    Geometry (m): bore and rod diameters; pins at ``pin_base`` and ``pin_link`` from the joint,
+    the angle between the pin rays being ``angle_offset + q`` (rad); the cylinder extension is
+    ``x = l(q) - closed_length`` with ``0 <= x <= stroke``. For the telescope the cylinder acts
+    along the joint and ``l(q) = q``. Dead volumes (m³), leakage A→B (m³/(s Pa)), Coulomb (N)
+    and viscous (N s/m) friction, valve nominal flow per land (m³/s) at its pressure drop (Pa).
+    """
+
+    bore: Positive
+    rod: Positive
+    pin_base: NonNegative
+    pin_link: NonNegative
+    angle_offset: float
+    closed_length: float
+    stroke: Positive
+    dead_volume_a: Positive
+    dead_volume_b: Positive
+    leakage: NonNegative
+    coulomb_friction: NonNegative
+    viscous_friction: NonNegative
+    valve_nominal_flow: Positive
+    valve_nominal_pressure_drop: Positive
+
+    @model_validator(mode="after")
+    def _rod_fits(self) -> CylinderParams:
+        if not self.rod < self.bore:
+            raise ValueError(f"rod = {self.rod}: expected a rod thinner than bore = {self.bore}")
+        return self
+
+    @property
+    def area_a(self) -> float:
+        """Piston-side area A_A (m²)."""
+        return math.pi * self.bore**2 / 4.0
+
+    @property
+    def area_b(self) -> float:
+        """Rod-side (annulus) area A_B (m²)."""
+        return math.pi * (self.bore**2 - self.rod**2) / 4.0
+
+    def length(self, q: float, prismatic: bool) -> float:
+        """Pin-to-pin length l(q) (m); for the prismatic joint, l = q."""
+        if prismatic:
+            return q
+        theta = self.angle_offset + q
+        return math.sqrt(
+            self.pin_base**2
+            + self.pin_link**2
+            - 2.0 * self.pin_base * self.pin_link * math.cos(theta)
+        )
+
+    def moment_arm(self, q: float, prismatic: bool) -> float:
+        """r(q) = dl/dq (m per rad, or 1 for the prismatic joint)."""
+        if prismatic:
+            return 1.0
+        theta = self.angle_offset + q
+        return self.pin_base * self.pin_link * math.sin(theta) / self.length(q, False)
+
+
+class Cylinders(_Frozen):
+    boom: CylinderParams
+    knuckle: CylinderParams
+    telescope: CylinderParams
+
+    def as_list(self) -> list[CylinderParams]:
+        return [self.boom, self.knuckle, self.telescope]
+
+
+class FrictionParams(_Frozen):
+    """Velocity (m/s) of the tanh smoothing of Coulomb friction."""
+
+    coulomb_velocity: Positive
+
+
+class EndStopParams(_Frozen):
+    """Spring-damper end stops at the cylinder stroke ends: N/m and N s/m."""
+
+    stiffness: Positive
+    damping: NonNegative
+
+
+class KinematicTierParams(_Frozen):
+    """The kinematic tier's first-order joint-velocity lag (s)."""
+
+    velocity_lag: Positive
+
+
+class PlatformParams(_Frozen):
+    """Stewart platform: heave stroke limit ±heave_limit (m)."""
+
+    heave_limit: Positive
+
+
+class SensorParams(_Frozen):
+    """Sensor resolutions and noise standard deviations, SI units (see nominal.yaml)."""
+
+    encoder_resolution: NonNegative
+    encoder_velocity_noise: NonNegative
+    potentiometer_noise: NonNegative
+    potentiometer_velocity_noise: NonNegative
+    imu_angle_noise: NonNegative
+    imu_rate_noise: NonNegative
+    imu_bias_max: NonNegative
+    pressure_noise: NonNegative
+    mru_heave_noise: NonNegative
+    mru_heave_rate_noise: NonNegative
+
+
+class WorkspaceParams(_Frozen):
+    """Local-frame targets (m) the rig must reach keeping ``margin`` of each joint range free."""
+
+    targets: tuple[tuple[float, float], ...]
+    margin: Annotated[float, Field(ge=0.0, lt=0.5)]
+
+
+class RigParams(_Frozen):
+    """The whole rig. Immutable; build it with :func:`load_rig`."""
+
+    gravity: Positive
+    links: Links
+    pendulum: PendulumParams
+    joint_limits: JointLimits
+    hydraulics: HydraulicParams
+    valve: ValveParams
+    cylinders: Cylinders
+    friction: FrictionParams
+    end_stops: EndStopParams
+    kinematic: KinematicTierParams
+    platform: PlatformParams
+    sensors: SensorParams
+    workspace: WorkspaceParams
+
+    @model_validator(mode="after")
+    def _strokes_cover_joint_ranges(self) -> RigParams:
+        for i, (name, cyl) in enumerate(zip(CYLINDER_NAMES, self.cylinders.as_list())):
+            prismatic = i == 2
+            lower, upper = self.joint_limits.as_list()[i]
+            if not prismatic:
+                for q in (lower, upper):
+                    theta = cyl.angle_offset + q
+                    if not 0.0 < theta < math.pi:
+                        raise ValueError(
+                            f"cylinders.{name}.angle_offset = {cyl.angle_offset}: the pin angle "
+                            f"angle_offset + q = {theta:.4f} rad at joint limit {q} must lie in "
+                            "(0, pi) so that the moment arm keeps its sign"
+                        )
+                if cyl.pin_base <= 0.0 or cyl.pin_link <= 0.0:
+                    raise ValueError(
+                        f"cylinders.{name}.pin_base/pin_link = {cyl.pin_base}/{cyl.pin_link}: "
+                        "expected both > 0 for a revolute joint"
+                    )
+            l_lower = cyl.length(lower, prismatic)
+            l_upper = cyl.length(upper, prismatic)
+            closed, extended = cyl.closed_length, cyl.closed_length + cyl.stroke
+            if l_lower < closed or l_upper > extended:
+                raise ValueError(
+                    f"cylinders.{name}.stroke = {cyl.stroke} (closed_length = {closed}): the "
+                    f"cylinder spans [{closed:.5f}, {extended:.5f}] m but joint range "
+                    f"[{lower}, {upper}] needs [{l_lower:.5f}, {l_upper:.5f}] m"
+                )
+        return self
+
+    @model_validator(mode="after")
+    def _workspace_holds_targets(self) -> RigParams:
+        for target in self.workspace.targets:
+            if _inverse_kinematics_with_margin(self, target) is None:
+                raise ValueError(
+                    f"workspace.targets: the rig cannot reach {list(target)} m with "
+                    f"{self.workspace.margin:.0%} margin to each joint limit; expected every "
+                    "target inside the margined workspace (check links.*.length and joint_limits)"
+                )
+        return self
+
+    @property
+    def link_lengths(self) -> tuple[float, float]:
+        """(L1, L2) in m."""
+        return self.links.boom.length, self.links.knuckle.length
+
+
+def _inverse_kinematics_with_margin(
+    rig: RigParams, target: tuple[float, float]
+) -> tuple[float, float, float] | None:
+    """A joint vector reaching ``target`` with every joint inside its margined range, or None.
+
+    Scans the telescope over its margined range and solves the remaining two-link problem in
+    closed form (elbow with q2 >= 0, the crane's folding direction).
+    """
+    L1, L2 = rig.link_lengths
+    limits = rig.joint_limits.as_list()
+    margin = rig.workspace.margin
+    inner = [(lo + margin * (hi - lo), hi - margin * (hi - lo)) for lo, hi in limits]
+    x, y = target
+    d2 = x * x + y * y
+    n_scan = 201
+    for k in range(n_scan):
+        q3 = inner[2][0] + (inner[2][1] - inner[2][0]) * k / (n_scan - 1)
+        ell = L2 + q3
+        cos_q2 = (d2 - L1 * L1 - ell * ell) / (2.0 * L1 * ell)
+        if abs(cos_q2) > 1.0:
+            continue
+        q2 = math.acos(cos_q2)
+        q1 = math.atan2(y, x) + math.atan2(ell * math.sin(q2), L1 + ell * math.cos(q2))
+        if inner[0][0] <= q1 <= inner[0][1] and inner[1][0] <= q2 <= inner[1][1]:
+            return q1, q2, q3
+    return None
+
+
+class PIDGains(_Frozen):
+    """Per-cylinder PID gains on the cylinder-velocity error: kp (s/m), ki (1/m), kd (s²/m)."""
+
+    kp: tuple[NonNegative, NonNegative, NonNegative]
+    ki: tuple[NonNegative, NonNegative, NonNegative]
+    kd: tuple[NonNegative, NonNegative, NonNegative]
+
+
+class ServoParams(_Frozen):
+    """Inner control layers run inside the kernel (``configs/controllers/servo.yaml``).
+
+    Joint velocity limits (rad/s, rad/s, m/s), null-space gain k_h (1/s), smallest pressure drop
+    the feed-forward divides by (Pa), and the velocity PID.
+    """
+
+    joint_velocity_limits: tuple[Positive, Positive, Positive]
+    nullspace_gain: NonNegative
+    min_pressure_drop: Positive
+    pid: PIDGains
+
+
+def config_dir() -> Path:
+    """The folder holding ``rig/``, ``scenarios/`` and the other YAML configs.
+
+    An installed wheel carries them as package data (``heave_gym/configs``); a source checkout
+    has them at the repository's top level.
+    """
+    packaged = Path(str(resources.files("heave_gym"))) / "configs"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[2] / "configs"
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping; a missing file or a non-mapping raises ValueError naming the path."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"config file {str(path)!r}: expected an existing YAML file")
+    with path.open(encoding="utf-8") as handle:
+        data = yaml.safe_load(handle)
+    if not isinstance(data, dict):
+        raise ValueError(f"config file {str(path)!r}: expected a YAML mapping at the top level")
+    return data
+
+
+def _merge(base: dict[str, Any], override: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """Deep-merge ``override`` onto ``base``; keys absent from ``base`` are errors."""
+    merged = copy.deepcopy(base)
+    for key, value in override.items():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in merged:
+            valid = ", ".join(sorted(map(str, merged)))
+            raise ValueError(f"{where}: unknown key; expected one of {valid}")
+        if isinstance(merged[key], dict):
+            if not isinstance(value, Mapping):
+                raise ValueError(f"{where} = {value!r}: expected a mapping")
+            merged[key] = _merge(merged[key], value, where)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def _format_validation_error(error: ValidationError) -> str:
+    lines = []
+    for item in error.errors():
+        where = ".".join(str(part) for part in item["loc"])
+        message = item["msg"]
+        if message.startswith("Value error, "):
+            message = message[len("Value error, ") :]
+            # Cross-field checks already name their full field path.
+            prefixed = not where or message.startswith(where.split(".")[0])
+            lines.append(message if prefixed else f"{where}: {message}")
+            continue
+        expected = message[0].lower() + message[1:] if message else "a valid value"
+        for filler in ("input should be ", "should be ", "input "):
+            expected = expected.replace(filler, "")
+        lines.append(f"{where} = {item.get('input')!r}: expected {expected}")
+    return "invalid rig parameters: " + "; ".join(lines)
+
+
+def load_rig(overrides: Mapping[str, Any] | str | Path | None = None) -> RigParams:
+    """Load the nominal rig and merge ``overrides`` onto it.
+
+    Parameters
+    ----------
+    overrides
+        ``None`` for the nominal rig, a nested mapping (e.g. ``{"pendulum": {"mass": 3.0}}``),
+        or the path of a YAML file holding such a mapping.
+
+    Returns
+    -------
+    RigParams
+        Frozen, validated parameters in SI units.
+
+    Raises
+    ------
+    ValueError
+        Naming the field path, the value and what was expected.
+    """
+    base = load_yaml(config_dir() / "rig" / "nominal.yaml")
+    if overrides is None:
+        data = base
+    elif isinstance(overrides, (str, Path)):
+        data = _merge(base, load_yaml(overrides), "")
+    elif isinstance(overrides, Mapping):
+        data = _merge(base, overrides, "")
+    else:
+        raise ValueError(
+            f"overrides = {overrides!r}: expected None, a mapping or a YAML file path"
+        )
+    try:
+        return RigParams.model_validate(data)
+    except ValidationError as error:
+        raise ValueError(_format_validation_error(error)) from None
+
+
+def load_servo(overrides: Mapping[str, Any] | str | Path | None = None) -> ServoParams:
+    """Load ``configs/controllers/servo.yaml`` with ``overrides`` merged (as :func:`load_rig`)."""
+    base = load_yaml(config_dir() / "controllers" / "servo.yaml")
+    if overrides is not None:
+        extra = load_yaml(overrides) if isinstance(overrides, (str, Path)) else overrides
+        base = _merge(base, extra, "")
+    try:
+        return ServoParams.model_validate(base)
+    except ValidationError as error:
+        raise ValueError(
+            _format_validation_error(error).replace("rig parameters", "servo parameters")
+        ) from None
+
+
+_NOMINAL: RigParams | None = None
+
+
+def nominal_rig() -> RigParams:
+    """The nominal rig, loaded once (it is immutable)."""
+    global _NOMINAL
+    if _NOMINAL is None:
+        _NOMINAL = load_rig()
+    return _NOMINAL
