@@ -267,7 +267,7 @@ class RigParams(_Frozen):
 
     @model_validator(mode="after")
     def _strokes_cover_joint_ranges(self) -> RigParams:
-        for i, (name, cyl) in enumerate(zip(CYLINDER_NAMES, self.cylinders.as_list())):
+        for i, (name, cyl) in enumerate(zip(CYLINDER_NAMES, self.cylinders.as_list(), strict=True)):
             prismatic = i == 2
             lower, upper = self.joint_limits.as_list()[i]
             if not prismatic:
@@ -447,9 +447,7 @@ def load_rig(overrides: Mapping[str, Any] | str | Path | None = None) -> RigPara
     elif isinstance(overrides, Mapping):
         data = _merge(base, overrides, "")
     else:
-        raise ValueError(
-            f"overrides = {overrides!r}: expected None, a mapping or a YAML file path"
-        )
+        raise ValueError(f"overrides = {overrides!r}: expected None, a mapping or a YAML file path")
     try:
         return RigParams.model_validate(data)
     except ValidationError as error:

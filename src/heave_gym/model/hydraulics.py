@@ -110,9 +110,7 @@ def cylinder_force(p: np.ndarray, joint: int, x: float, xd: float, p_a: float, p
     """
     base = P_CYL + joint * CYL_STRIDE
     force = p_a * p[base + C_AA] - p_b * p[base + C_AB]
-    force -= p[P_SW_FRICTION] * (
-        p[base + C_FC] * math.tanh(xd / p[P_FRIC_V]) + p[base + C_FV] * xd
-    )
+    force -= p[P_SW_FRICTION] * (p[base + C_FC] * math.tanh(xd / p[P_FRIC_V]) + p[base + C_FV] * xd)
     stroke = p[base + C_STROKE]
     c_stop = p[P_ES_C] * p[P_SW_DAMPING]
     if x < 0.0:

@@ -70,8 +70,18 @@ def pack_params(rig: RigParams) -> np.ndarray:
     p[P_G] = rig.gravity
     boom, knuckle, tele = rig.links.boom, rig.links.knuckle, rig.links.telescope
     p[P_L1], p[P_M1], p[P_COM1], p[P_I1] = boom.length, boom.mass, boom.com, boom.inertia
-    p[P_L2], p[P_M2], p[P_COM2], p[P_I2] = knuckle.length, knuckle.mass, knuckle.com, knuckle.inertia
-    p[P_L3], p[P_M3], p[P_COM3TIP], p[P_I3] = tele.length, tele.mass, tele.com_from_tip, tele.inertia
+    p[P_L2], p[P_M2], p[P_COM2], p[P_I2] = (
+        knuckle.length,
+        knuckle.mass,
+        knuckle.com,
+        knuckle.inertia,
+    )
+    p[P_L3], p[P_M3], p[P_COM3TIP], p[P_I3] = (
+        tele.length,
+        tele.mass,
+        tele.com_from_tip,
+        tele.inertia,
+    )
     pend = rig.pendulum
     p[P_MC], p[P_LC], p[P_JC], p[P_BC] = pend.mass, pend.length, pend.inertia, pend.damping
     for j, (lo, hi) in enumerate(rig.joint_limits.as_list()):

@@ -146,7 +146,12 @@ def _round_keys(key: np.uint64) -> tuple[np.uint64, np.uint64]:
 
 @njit(cache=True, inline="always")
 def _hash(
-    k1: np.uint64, k2: np.uint64, k3: np.uint64, counter: np.uint64, stream: np.uint64, ch: np.uint64
+    k1: np.uint64,
+    k2: np.uint64,
+    k3: np.uint64,
+    counter: np.uint64,
+    stream: np.uint64,
+    ch: np.uint64,
 ) -> np.uint64:
     """64 random bits for one (counter, stream, channel) block under round keys k1..k3.
 
@@ -197,9 +202,7 @@ def uniform01(key: np.uint64, counter: np.int64, channel: np.int64) -> float:
     """
     k1 = np.uint64(key)
     k2, k3 = _round_keys(k1)
-    return _bits_to_unit(
-        _hash(k1, k2, k3, np.uint64(counter), _STREAM_UNIFORM, np.uint64(channel))
-    )
+    return _bits_to_unit(_hash(k1, k2, k3, np.uint64(counter), _STREAM_UNIFORM, np.uint64(channel)))
 
 
 @njit(cache=True)
@@ -454,9 +457,7 @@ def measure(
     imu_bias = _as_1d("imu_bias", imu_bias, n, np.float64)
     sensor_vec = np.ascontiguousarray(sensor_vec, dtype=np.float64)
     if sensor_vec.shape != (N_SENSOR_PARAMS,):
-        raise ValueError(
-            f"sensor_vec: expected shape ({N_SENSOR_PARAMS},), got {sensor_vec.shape}"
-        )
+        raise ValueError(f"sensor_vec: expected shape ({N_SENSOR_PARAMS},), got {sensor_vec.shape}")
     if out is None:
         out = np.empty((n, N_MEAS))
     elif not isinstance(out, np.ndarray) or out.shape != (n, N_MEAS):

@@ -162,10 +162,7 @@ def valve_feedforward(
     p_A − p_T when retracting; it is floored at ``min_pressure_drop``.
     """
     base = P_CYL + joint * CYL_STRIDE
-    if v_ref >= 0.0:
-        dp = p[P_PS] - p_a
-    else:
-        dp = p_a - p[P_PT]
+    dp = p[P_PS] - p_a if v_ref >= 0.0 else p_a - p[P_PT]
     dp = max(dp, gains[G_MIN_DP])
     return p[base + C_AA] * v_ref / p[base + C_QN] * math.sqrt(p[base + C_DPN] / dp)
 

@@ -1,0 +1,481 @@
+"""The one physics implementation: a compiled, fixed-step kernel advancing N rigs by one period.
+
+:func:`advance` integrates every row of ``state`` over one control period with ``n_sub``
+classical Runge–Kutta (RK4) sub-steps of ``dt`` seconds. The command is held over the period;
+the inner control layers a mode needs (redundancy resolution, valve feed-forward + PID) are
+evaluated once per sub-step, at the physics rate, and held over it (zero-order hold).
+
+Model tiers
+-----------
+``TIER_HYDRAULIC``
+    4-DOF multibody crane + pendulum, spool dynamics, chamber pressures with bulk modulus,
+    leakage, friction, ideal relief and anti-cavitation valves, cylinder end stops.
+``TIER_KINEMATIC``
+    The paper's steady-state actuator assumption: each joint velocity follows the valve's
+    quasi-static velocity (eq. 16–18 against the static load) through a first-order lag; no
+    pressure dynamics; the pendulum driven by eq. 24 from the crane's prescribed motion.
+
+Command modes
+-------------
+``MODE_VALVE``: spool commands (−). ``MODE_JOINT_VELOCITY``: joint velocity references (rad/s,
+m/s). ``MODE_TOOLPOINT_VELOCITY``: tool-point velocity (m/s, frame L) in columns 0–1.
+
+Per-step diagnostics (``diag`` columns)
+---------------------------------------
+``D_STOP`` fraction of sub-steps with a cylinder on an end stop (or a joint at its limit in
+the kinematic tier), ``D_RELIEF`` fraction with a chamber at relief pressure, ``D_SATURATION``
+fraction with a saturated spool command, ``D_SUPPLY_ENERGY`` hydraulic energy drawn from the
+supply (J), ``D_NONFINITE`` 1 when the row's state became non-finite (the row is then frozen at
+its last finite state so the caller can report it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from heave_gym.model.hydraulics import (
+    chamber_rates,
+    cylinder_force,
+    cylinder_geometry,
+    quasi_static_actuator,
+    valve_flows,
+)
+from heave_gym.model.kinematics import jacobian, jdot_qdot
+from heave_gym.model.layout import (
+    C_STROKE,
+    CYL_STRIDE,
+    N_STATE,
+    P_BC,
+    P_COM1,
+    P_COM2,
+    P_COM3TIP,
+    P_CYL,
+    P_G,
+    P_JC,
+    P_KIN_LAG,
+    P_L1,
+    P_L2,
+    P_LC,
+    P_M1,
+    P_M2,
+    P_M3,
+    P_MC,
+    P_PRELIEF,
+    P_PS,
+    P_PT,
+    P_QHI,
+    P_QLO,
+    P_SW_DAMPING,
+    P_WV,
+    P_ZV,
+    S_PA,
+    S_PB,
+    S_QD,
+    S_U,
+    S_UD,
+)
+from heave_gym.model.multibody import mass_matrix_and_bias, solve_spd4
+from heave_gym.model.servo import resolve_redundancy, servo_opening
+
+TIER_HYDRAULIC = 0
+TIER_KINEMATIC = 1
+MODE_VALVE = 0
+MODE_JOINT_VELOCITY = 1
+MODE_TOOLPOINT_VELOCITY = 2
+
+D_STOP = 0
+D_RELIEF = 1
+D_SATURATION = 2
+D_SUPPLY_ENERGY = 3
+D_NONFINITE = 4
+N_DIAG = 5
+
+__all__ = [
+    "D_NONFINITE",
+    "D_RELIEF",
+    "D_SATURATION",
+    "D_STOP",
+    "D_SUPPLY_ENERGY",
+    "MODE_JOINT_VELOCITY",
+    "MODE_TOOLPOINT_VELOCITY",
+    "MODE_VALVE",
+    "N_DIAG",
+    "TIER_HYDRAULIC",
+    "TIER_KINEMATIC",
+    "advance",
+    "gravity_load",
+    "rates",
+]
+
+
+@njit(cache=True)
+def gravity_load(p: np.ndarray, q1: float, q2: float, q3: float, g_eff: float) -> tuple:
+    """Static generalized gravity forces G_j g_eff on joints 1–3 (N m, N m, N).
+
+    Includes the hanging payload, whose weight acts at the tool point.
+    """
+    L1 = p[P_L1]
+    L2 = p[P_L2]
+    c1 = math.cos(q1)
+    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
+    m2, m3, mc = p[P_M2], p[P_M3], p[P_MC]
+    d2 = p[P_COM2]
+    d3 = L2 + q3 - p[P_COM3TIP]
+    reach = L2 + q3
+    g1 = (
+        p[P_M1] * p[P_COM1] * c1 + (m2 + m3 + mc) * L1 * c1 + (m2 * d2 + m3 * d3 + mc * reach) * c12
+    )
+    g2 = -(m2 * d2 + m3 * d3 + mc * reach) * c12
+    g3 = (m3 + mc) * s12
+    return g1 * g_eff, g2 * g_eff, g3 * g_eff
+
+
+@njit(cache=True)
+def _hydraulic_rates(
+    p: np.ndarray,
+    x: np.ndarray,
+    cmd: np.ndarray,
+    zdd: float,
+    dx: np.ndarray,
+    M: np.ndarray,
+    rhs: np.ndarray,
+    acc: np.ndarray,
+) -> float:
+    """Fill ``dx`` with the full model's state rates; return the supply power (W)."""
+    g_eff = p[P_G] + zdd
+    mass_matrix_and_bias(p, x[0:4], x[S_QD : S_QD + 4], g_eff, M, rhs)
+    wv = p[P_WV]
+    zv = p[P_ZV]
+    power = 0.0
+    for j in range(3):
+        pos, arm = cylinder_geometry(p, j, x[j])
+        vel = arm * x[S_QD + j]
+        p_a = x[S_PA + j]
+        p_b = x[S_PB + j]
+        q_a, q_b, q_s = valve_flows(p, j, x[S_U + j], p_a, p_b)
+        force = cylinder_force(p, j, pos, vel, p_a, p_b)
+        rhs[j] = force * arm - rhs[j]
+        dpa, dpb = chamber_rates(p, j, pos, vel, q_a, q_b, p_a, p_b, p[P_PRELIEF])
+        dx[S_PA + j] = dpa
+        dx[S_PB + j] = dpb
+        power += p[P_PS] * q_s
+        ud = x[S_UD + j]
+        dx[S_U + j] = ud
+        dx[S_UD + j] = wv * wv * (cmd[j] - x[S_U + j]) - 2.0 * zv * wv * ud
+    rhs[3] = -p[P_SW_DAMPING] * p[P_BC] * x[S_QD + 3] - rhs[3]
+    solve_spd4(M, rhs, acc)
+    for k in range(4):
+        dx[k] = x[S_QD + k]
+        dx[S_QD + k] = acc[k]
+    return power
+
+
+@njit(cache=True)
+def _kinematic_rates(
+    p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, dx: np.ndarray, aux: np.ndarray
+) -> float:
+    """Fill ``dx`` with the kinematic tier's rates and ``aux`` with its quasi-static pressures
+    (p_A then p_B, 6 entries); return the supply power (W)."""
+    g_eff = p[P_G] + zdd
+    q1, q2, q3 = x[0], x[1], x[2]
+    loads = gravity_load(p, q1, q2, q3, g_eff)
+    wv = p[P_WV]
+    zv = p[P_ZV]
+    lag = p[P_KIN_LAG]
+    power = 0.0
+    for j in range(3):
+        _, arm = cylinder_geometry(p, j, x[j])
+        vel, p_a, p_b, flow = quasi_static_actuator(p, j, x[S_U + j], loads[j] / arm)
+        aux[j] = p_a
+        aux[3 + j] = p_b
+        power += p[P_PS] * flow
+        target = vel / arm
+        # joint limits are hard in this tier: the valve cannot drive past them
+        if (x[j] <= p[P_QLO + j] and target < 0.0) or (x[j] >= p[P_QHI + j] and target > 0.0):
+            target = 0.0
+        dx[j] = x[S_QD + j]
+        dx[S_QD + j] = (target - x[S_QD + j]) / lag
+        dx[S_PA + j] = 0.0
+        dx[S_PB + j] = 0.0
+        ud = x[S_UD + j]
+        dx[S_U + j] = ud
+        dx[S_UD + j] = wv * wv * (cmd[j] - x[S_U + j]) - 2.0 * zv * wv * ud
+    # eq. 24 driven by the crane's tool-point acceleration ẍ_P = J q̈ + J̇ q̇ (frame L)
+    j11, j12, j13, j21, j22, j23 = jacobian(q1, q2, q3, p[P_L1], p[P_L2])
+    b1, b2 = jdot_qdot(q1, q2, q3, x[S_QD], x[S_QD + 1], x[S_QD + 2], p[P_L1], p[P_L2])
+    a1 = j11 * dx[S_QD] + j12 * dx[S_QD + 1] + j13 * dx[S_QD + 2] + b1
+    a2 = j21 * dx[S_QD] + j22 * dx[S_QD + 1] + j23 * dx[S_QD + 2] + b2
+    mc = p[P_MC]
+    lc = p[P_LC]
+    jp = p[P_JC] + mc * lc * lc
+    q4 = x[3]
+    dx[3] = x[S_QD + 3]
+    dx[S_QD + 3] = (
+        -(
+            p[P_SW_DAMPING] * p[P_BC] * x[S_QD + 3]
+            + mc * (g_eff + a2) * lc * math.sin(q4)
+            + mc * a1 * lc * math.cos(q4)
+        )
+        / jp
+    )
+    return power
+
+
+@njit(cache=True)
+def rates(
+    p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, tier: int, dx: np.ndarray
+) -> float:
+    """State rates ``dx`` of one rig for spool commands ``cmd`` (3) and heave acceleration
+    ``zdd`` (m/s²); returns the supply power (W). Allocates scratch space: for tests and
+    reference solvers, not for the hot loop."""
+    if tier == TIER_HYDRAULIC:
+        M = np.zeros((4, 4))
+        rhs = np.zeros(4)
+        acc = np.zeros(4)
+        return _hydraulic_rates(p, x, cmd, zdd, dx, M, rhs, acc)
+    aux = np.zeros(6)
+    return _kinematic_rates(p, x, cmd, zdd, dx, aux)
+
+
+@njit(cache=True)
+def _heave_accelerations(
+    amp: np.ndarray, omega: np.ndarray, phase: np.ndarray, t0: float, half: float, out: np.ndarray
+) -> None:
+    """z̈ at t0 + m·half for m = 0..len(out)−1 (m/s²), by rotating each component's phasor
+    instead of calling sin at every sub-step."""
+    for m in range(out.shape[0]):
+        out[m] = 0.0
+    for k in range(amp.shape[0]):
+        a = amp[k]
+        if a == 0.0:
+            continue
+        w = omega[k]
+        s = math.sin(w * t0 + phase[k])
+        c = math.cos(w * t0 + phase[k])
+        sd = math.sin(w * half)
+        cd = math.cos(w * half)
+        coef = -a * w * w
+        for m in range(out.shape[0]):
+            out[m] += coef * s
+            s, c = s * cd + c * sd, c * cd - s * sd
+
+
+@njit(cache=True)
+def _substep_command(
+    p: np.ndarray,
+    nominal: np.ndarray,
+    gains: np.ndarray,
+    x: np.ndarray,
+    command: np.ndarray,
+    mode: int,
+    servo_state: np.ndarray,
+    dt: float,
+    pinv: np.ndarray,
+    qd_ref: np.ndarray,
+    cmd: np.ndarray,
+) -> bool:
+    """Spool commands ``cmd`` for this sub-step; True if any was saturated.
+
+    The inner layers use the nominal parameters ``nominal`` (what a controller knows) and the
+    drive's own sensing of joint positions, rates and chamber pressures.
+    """
+    if mode == MODE_VALVE:
+        saturated = False
+        for j in range(3):
+            u = command[j]
+            if u >= 1.0 or u <= -1.0:
+                saturated = True
+            cmd[j] = min(max(u, -1.0), 1.0)
+        return saturated
+    if mode == MODE_TOOLPOINT_VELOCITY:
+        resolve_redundancy(nominal, gains, x, command[0], command[1], pinv, qd_ref)
+    else:
+        for j in range(3):
+            qd_ref[j] = command[j]
+    saturated = False
+    for j in range(3):
+        _, arm = cylinder_geometry(nominal, j, x[j])
+        u = servo_opening(
+            nominal, gains, j, arm * qd_ref[j], arm * x[S_QD + j], x[S_PA + j], servo_state, dt
+        )
+        if u >= 1.0 or u <= -1.0:
+            saturated = True
+        cmd[j] = u
+    return saturated
+
+
+@njit(cache=True)
+def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
+    """Enforce hard bounds after a sub-step; return (end-stop contact, relief reached).
+
+    Spools stay within their stroke; pressures within [tank, relief] (ideal valves); in the
+    kinematic tier the joints stop at their limits and pressures take their quasi-static value.
+    """
+    for j in range(3):
+        u = x[S_U + j]
+        if u > 1.0:
+            x[S_U + j] = 1.0
+            x[S_UD + j] = min(x[S_UD + j], 0.0)
+        elif u < -1.0:
+            x[S_U + j] = -1.0
+            x[S_UD + j] = max(x[S_UD + j], 0.0)
+    contact = False
+    relief = False
+    if tier == TIER_KINEMATIC:
+        for j in range(3):
+            if x[j] <= p[P_QLO + j]:
+                x[j] = p[P_QLO + j]
+                x[S_QD + j] = max(x[S_QD + j], 0.0)
+                contact = True
+            elif x[j] >= p[P_QHI + j]:
+                x[j] = p[P_QHI + j]
+                x[S_QD + j] = min(x[S_QD + j], 0.0)
+                contact = True
+            x[S_PA + j] = aux[j]
+            x[S_PB + j] = aux[3 + j]
+        return contact, relief
+    pt = p[P_PT]
+    pr = p[P_PRELIEF]
+    for j in range(3):
+        for col in (S_PA + j, S_PB + j):
+            if x[col] >= pr:
+                x[col] = pr
+                relief = True
+            elif x[col] < pt:
+                x[col] = pt
+        pos, _ = cylinder_geometry(p, j, x[j])
+        if pos < 0.0 or pos > p[P_CYL + j * CYL_STRIDE + C_STROKE]:
+            contact = True
+    return contact, relief
+
+
+@njit(cache=True)
+def advance(
+    state: np.ndarray,
+    servo_state: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    gains: np.ndarray,
+    heave_amp: np.ndarray,
+    heave_omega: np.ndarray,
+    heave_phase: np.ndarray,
+    command: np.ndarray,
+    mode: int,
+    tier: int,
+    t0: np.ndarray,
+    dt: float,
+    n_sub: int,
+    diag: np.ndarray,
+) -> None:
+    """Advance every rig by ``n_sub`` RK4 sub-steps of ``dt`` seconds, in place.
+
+    Parameters
+    ----------
+    state : (N, 20) float64
+        Rig states (layout in :mod:`heave_gym.model.layout`); updated in place.
+    servo_state : (N, 6) float64
+        PID integrals and previous errors of the inner velocity loops; updated in place.
+    plant : (N, n_params) float64
+        The true parameters of each rig (possibly randomised).
+    nominal : (n_params,) float64
+        The nominal parameters the inner control layers use.
+    gains : (n_gains,) float64
+        Servo gains, :func:`heave_gym.model.servo.pack_servo`.
+    heave_amp, heave_omega, heave_phase : (N, K) float64
+        Each rig's heave z(t) = Σ a sin(ω t + φ) (m, rad/s, rad).
+    command : (N, 3) float64
+        Held command, in the units of ``mode``.
+    mode, tier : int
+        ``MODE_*`` and ``TIER_*`` constants.
+    t0 : (N,) float64
+        Each rig's time at the start of the period (s).
+    dt : float
+        Physics step (s).
+    n_sub : int
+        Sub-steps per call.
+    diag : (N, N_DIAG) float64
+        Per-period diagnostics, overwritten.
+    """
+    n_rigs = state.shape[0]
+    k1 = np.empty(N_STATE)
+    k2 = np.empty(N_STATE)
+    k3 = np.empty(N_STATE)
+    k4 = np.empty(N_STATE)
+    xs = np.empty(N_STATE)
+    backup = np.empty(N_STATE)
+    M = np.empty((4, 4))
+    rhs = np.empty(4)
+    acc = np.empty(4)
+    aux = np.empty(6)
+    pinv = np.empty((3, 2))
+    qd_ref = np.empty(3)
+    cmd = np.empty(3)
+    zdd = np.empty(2 * n_sub + 1)
+    half = 0.5 * dt
+    for i in range(n_rigs):
+        for c in range(diag.shape[1]):
+            diag[i, c] = 0.0
+        p = plant[i]
+        x = state[i]
+        _heave_accelerations(heave_amp[i], heave_omega[i], heave_phase[i], t0[i], half, zdd)
+        n_contact = 0
+        n_relief = 0
+        n_saturated = 0
+        energy = 0.0
+        for sub in range(n_sub):
+            for c in range(N_STATE):
+                backup[c] = x[c]
+            if _substep_command(
+                p, nominal, gains, x, command[i], mode, servo_state[i], dt, pinv, qd_ref, cmd
+            ):
+                n_saturated += 1
+            z0 = zdd[2 * sub]
+            zm = zdd[2 * sub + 1]
+            z1 = zdd[2 * sub + 2]
+            if tier == TIER_HYDRAULIC:
+                e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + half * k1[c]
+                e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + half * k2[c]
+                e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + dt * k3[c]
+                e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc)
+            else:
+                e1 = _kinematic_rates(p, x, cmd, z0, k1, aux)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + half * k1[c]
+                e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + half * k2[c]
+                e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux)
+                for c in range(N_STATE):
+                    xs[c] = x[c] + dt * k3[c]
+                e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux)
+            for c in range(N_STATE):
+                x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+            energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+            if tier == TIER_KINEMATIC:
+                # quasi-static pressures belong to the state at the end of the sub-step
+                _kinematic_rates(p, x, cmd, z1, k1, aux)
+            contact, relief = _project(p, x, tier, aux)
+            n_contact += contact
+            n_relief += relief
+            finite = True
+            for c in range(N_STATE):
+                if not math.isfinite(x[c]):
+                    finite = False
+            if not finite:
+                for c in range(N_STATE):
+                    x[c] = backup[c]
+                diag[i, D_NONFINITE] = 1.0
+                break
+        diag[i, D_STOP] = n_contact / n_sub
+        diag[i, D_RELIEF] = n_relief / n_sub
+        diag[i, D_SATURATION] = n_saturated / n_sub
+        diag[i, D_SUPPLY_ENERGY] = energy
