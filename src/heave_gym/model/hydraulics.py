@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from heave_gym.model._jit import FASTMATH
 from heave_gym.model.layout import (
     C_AA,
     C_AB,
@@ -50,7 +51,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def cylinder_geometry(p: np.ndarray, joint: int, q: float) -> tuple[float, float]:
     """Cylinder extension x (m) and moment arm r = dx/dq (m/rad, or 1) of ``joint`` at ``q``.
 
@@ -67,7 +68,7 @@ def cylinder_geometry(p: np.ndarray, joint: int, q: float) -> tuple[float, float
     return length - p[base + C_LCLOSED], a * b * math.sin(theta) / length
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def orifice(dp: float, dp_lam: float) -> float:
     """Signed square root of a pressure drop with a smooth laminar core (√Pa).
 
@@ -77,7 +78,7 @@ def orifice(dp: float, dp_lam: float) -> float:
     return dp / math.sqrt(math.sqrt(dp * dp + dp_lam * dp_lam))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def valve_flows(
     p: np.ndarray, joint: int, u: float, p_a: float, p_b: float
 ) -> tuple[float, float, float]:
@@ -101,7 +102,7 @@ def valve_flows(
     return q_a, q_b, q_b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def cylinder_force(p: np.ndarray, joint: int, x: float, xd: float, p_a: float, p_b: float) -> float:
     """Net piston force (N): pressure force − friction + end-stop force.
 
@@ -120,7 +121,7 @@ def cylinder_force(p: np.ndarray, joint: int, x: float, xd: float, p_a: float, p
     return force
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def chamber_rates(
     p: np.ndarray,
     joint: int,
@@ -158,7 +159,7 @@ def chamber_rates(
     return dpa, dpb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def quasi_static_actuator(
     p: np.ndarray, joint: int, u: float, load: float
 ) -> tuple[float, float, float, float]:

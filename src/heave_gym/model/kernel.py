@@ -36,6 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
+from heave_gym.model._jit import FASTMATH
 from heave_gym.model.hydraulics import (
     chamber_rates,
     cylinder_force,
@@ -111,7 +112,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def gravity_load(p: np.ndarray, q1: float, q2: float, q3: float, g_eff: float) -> tuple:
     """Static generalized gravity forces G_j g_eff on joints 1–3 (N m, N m, N).
 
@@ -133,7 +134,7 @@ def gravity_load(p: np.ndarray, q1: float, q2: float, q3: float, g_eff: float) -
     return g1 * g_eff, g2 * g_eff, g3 * g_eff
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _hydraulic_rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -173,7 +174,7 @@ def _hydraulic_rates(
     return power
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _kinematic_rates(
     p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, dx: np.ndarray, aux: np.ndarray
 ) -> float:
@@ -224,7 +225,7 @@ def _kinematic_rates(
     return power
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def rates(
     p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, tier: int, dx: np.ndarray
 ) -> float:
@@ -240,7 +241,7 @@ def rates(
     return _kinematic_rates(p, x, cmd, zdd, dx, aux)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _heave_accelerations(
     amp: np.ndarray, omega: np.ndarray, phase: np.ndarray, t0: float, half: float, out: np.ndarray
 ) -> None:
@@ -263,7 +264,7 @@ def _heave_accelerations(
             s, c = s * cd + c * sd, c * cd - s * sd
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _substep_command(
     p: np.ndarray,
     nominal: np.ndarray,
@@ -307,7 +308,7 @@ def _substep_command(
     return saturated
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
     """Enforce hard bounds after a sub-step; return (end-stop contact, relief reached).
 
@@ -352,7 +353,7 @@ def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
     return contact, relief
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def advance(
     state: np.ndarray,
     servo_state: np.ndarray,

@@ -15,10 +15,12 @@ import math
 import numpy as np
 from numba import njit
 
+from heave_gym.model._jit import FASTMATH
+
 __all__ = ["forward", "jacobian", "jacobian_array", "jdot_qdot", "tool_point_velocity"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def forward(q1: float, q2: float, q3: float, L1: float, L2: float) -> tuple[float, float]:
     """Tool point (x_P1, x_P2) in frame L (m), eq. 2–3."""
     reach = L2 + q3
@@ -29,7 +31,7 @@ def forward(q1: float, q2: float, q3: float, L1: float, L2: float) -> tuple[floa
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def jacobian(
     q1: float, q2: float, q3: float, L1: float, L2: float
 ) -> tuple[float, float, float, float, float, float]:
@@ -47,7 +49,7 @@ def jacobian(
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def jdot_qdot(
     q1: float,
     q2: float,
@@ -72,7 +74,7 @@ def jdot_qdot(
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def tool_point_velocity(
     q1: float,
     q2: float,

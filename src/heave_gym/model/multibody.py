@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from heave_gym.model._jit import FASTMATH
 from heave_gym.model.layout import (
     P_COM1,
     P_COM2,
@@ -40,7 +41,7 @@ from heave_gym.model.layout import (
 __all__ = ["mass_matrix_and_bias", "solve_spd4"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _add_body(
     M: np.ndarray,
     bias: np.ndarray,
@@ -67,7 +68,7 @@ def _add_body(
         bias[r] += mass * (jx[r] * ax + jy[r] * (ay + g_eff))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def mass_matrix_and_bias(
     p: np.ndarray, q: np.ndarray, qd: np.ndarray, g_eff: float, M: np.ndarray, bias: np.ndarray
 ) -> None:
@@ -136,7 +137,7 @@ def mass_matrix_and_bias(
             M[r, c] = M[c, r]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def solve_spd4(M: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
     """Solve M out = rhs for a symmetric positive definite 4×4 M by Cholesky (no allocation)."""
     l00 = math.sqrt(M[0, 0])

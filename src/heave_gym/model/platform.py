@@ -67,6 +67,9 @@ MAX_GRID_SAMPLES_PER_PERIOD = 16
 # Rows of the (time x component) phase matrix evaluated at once, to bound memory on long series.
 _CHUNK = 8192
 
+# Welch segment of hs_tp_from_series, in (rough) peak periods.
+_SEGMENT_PERIODS = 16.0
+
 
 # --- validation helpers ---------------------------------------------------------------------
 
@@ -593,10 +596,11 @@ def hs_tp_from_series(
     parabola through the log-PSD at the peak bin and its neighbours.
 
     A sum-of-sines series has a line spectrum; a long Welch segment resolves the individual
-    lines and its peak lands on whichever line is largest. Segments of about 12 peak periods
-    instead average several lines per bin (resolution fp/12, refined by the parabola). With
+    lines and its peak lands on whichever line is largest. Segments of about 16 peak periods
+    instead average several lines per bin (resolution fp/16, refined by the parabola; 8, 12
+    and 24 periods gave larger errors over 20 seeds and γ = 1, 3.3, 7). With
     ``segment_s=None`` a first, long-segment pass finds a rough peak and sets the segment to
-    12 of its periods (capped at the series length).
+    16 of its periods (capped at the series length).
 
     Parameters
     ----------
@@ -625,7 +629,7 @@ def hs_tp_from_series(
     n = series.size
     if segment_s is None:
         rough = _welch_peak_frequency(series, fs, max(16, n // 8))
-        nperseg = round(12.0 / rough / dt) if rough > 0.0 else n
+        nperseg = round(_SEGMENT_PERIODS / rough / dt) if rough > 0.0 else n
     else:
         nperseg = round(_positive("segment_s", segment_s) / dt)
     nperseg = int(min(max(nperseg, 16), n))

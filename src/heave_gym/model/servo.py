@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
+from heave_gym.model._jit import FASTMATH
 from heave_gym.model.kinematics import jacobian
 from heave_gym.model.layout import (
     C_AA,
@@ -78,7 +79,7 @@ def pack_servo(servo: ServoParams) -> np.ndarray:
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def weighted_pseudo_inverse(
     j11: float,
     j12: float,
@@ -110,7 +111,7 @@ def weighted_pseudo_inverse(
     out[2, 1] = w3 * (j13 * i12 + j23 * i22)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def limit_cost_gradient(p: np.ndarray, joint: int, q: float) -> float:
     """∂h/∂q_i of the joint-limit cost h(q) = (1/3) Σ ((q_i − a_i)/(a_i − y_i^U))² (eq. 14)."""
     lo = p[P_QLO + joint]
@@ -120,7 +121,7 @@ def limit_cost_gradient(p: np.ndarray, joint: int, q: float) -> float:
     return (2.0 / 3.0) * (q - mid) / (half * half)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def resolve_redundancy(
     p: np.ndarray,
     gains: np.ndarray,
@@ -152,7 +153,7 @@ def resolve_redundancy(
     qd_out[2] = g3 + pinv[2, 0] * e1 + pinv[2, 1] * e2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def valve_feedforward(
     p: np.ndarray, gains: np.ndarray, joint: int, v_ref: float, p_a: float
 ) -> float:
@@ -167,7 +168,7 @@ def valve_feedforward(
     return p[base + C_AA] * v_ref / p[base + C_QN] * math.sqrt(p[base + C_DPN] / dp)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def servo_opening(
     p: np.ndarray,
     gains: np.ndarray,

@@ -1,0 +1,10 @@
+"""Compiler flags shared by the physics kernels.
+
+LLVM may contract multiply-adds, reassociate sums and use reciprocal approximations, which
+speeds up the hot loop; the flags that assume no NaN or infinity are left out, so the kernel's
+non-finite-state check still works.
+"""
+
+from __future__ import annotations
+
+FASTMATH = {"contract", "arcp", "nsz", "reassoc"}

@@ -1,0 +1,47 @@
+"""The one-way data flow of DESIGN.md §1 and the lint configuration are part of the build."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _tool(name: str) -> str:
+    """Path of a console script installed beside this interpreter (the dev extra)."""
+    candidate = Path(sys.executable).with_name(name)
+    found = str(candidate) if candidate.exists() else shutil.which(name)
+    if found is None:
+        pytest.fail(f"{name} is not installed; install the dev extra: pip install -e '.[dev]'")
+    return found
+
+
+def test_import_layers_contract_is_kept() -> None:
+    """params -> model -> envs -> controllers -> benchmark; the model imports no Gymnasium."""
+    result = subprocess.run(
+        [_tool("lint-imports")], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 broken" in result.stdout
+
+
+def test_ruff_is_clean() -> None:
+    result = subprocess.run(
+        [_tool("ruff"), "check", "."], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_model_is_importable_without_gymnasium_loaded() -> None:
+    """Importing the physics must not pull Gymnasium in (a fresh interpreter checks it)."""
+    code = (
+        "import sys, heave_gym.model.simulator, heave_gym.model.sensors;"
+        "sys.exit(1 if 'gymnasium' in sys.modules else 0)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, check=False)
+    assert result.returncode == 0
