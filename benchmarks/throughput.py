@@ -72,7 +72,9 @@ def main() -> None:
     args = parser.parse_args()
     repeats = 3 if args.quick else 7
     print(f"physics rate {args.physics_rate:.0f} Hz, control period {CONTROL_PERIOD * 1e3:.0f} ms")
-    header = f"{'tier':<10} {'mode':<19} {'rigs':>5} {'µs/step':>10} {'µs/rig-step':>12} {'RTF':>10}"
+    header = (
+        f"{'tier':<10} {'mode':<19} {'rigs':>5} {'µs/step':>10} {'µs/rig-step':>12} {'RTF':>10}"
+    )
     print(header)
     print("-" * len(header))
     for tier in ("hydraulic", "kinematic"):

@@ -18,9 +18,13 @@ min_pressure_drop: 3.5e5
   # chamber near supply or tank pressure cannot demand an unbounded opening.
 
 pid:                          # on the cylinder-velocity error (m/s) -> spool opening (-)
-  kp: [6.0, 6.0, 4.0]         # s/m: about half the feed-forward slope A/Q_N·√(dp_N/dp)
-                              # (12.6, 12.0, 7.4 s/m at 5 MPa), a loop gain below 1 that leaves
-                              # the oil-spring resonance undisturbed
-  ki: [60.0, 60.0, 40.0]      # 1/m: integral time kp/ki = 0.1 s removes the steady-state
-                              # error from load-dependent pressure in a few control steps
-  kd: [0.0, 0.0, 0.0]         # s²/m: off; the measured velocity is too noisy to differentiate
+  # The feed-forward (eq. 19) already tracks a joint-velocity step to about 2.5 %; the PID only
+  # removes what the load-dependent pressure leaves. The critically centred valve gives the oil
+  # spring (boom ≈ 10 Hz) almost no damping, so a proportional term at the physics rate soon
+  # excites it: on the nominal rig kp = 3 s/m is unstable and kp = 2 s/m oscillates (measured
+  # with 1 s joint-velocity steps, hydraulic tier, 1 kHz). kp = 0.5 s/m keeps the loop gain
+  # K_p·Q_N/A_A ≈ 0.04; the integral acts as a slow position loop, K_v = K_i·Q_N/A_A ≈ 1.6 1/s,
+  # far below the 2 ζ_h ω_h limit, and removes the leakage and load drift.
+  kp: [0.5, 0.5, 0.5]         # s/m
+  ki: [20.0, 20.0, 20.0]      # 1/m
+  kd: [0.0, 0.0, 0.0]         # s²/m: off; differentiating the velocity would excite the oil spring

@@ -99,7 +99,11 @@ cylinders:
     valve_nominal_pressure_drop: 3.5e6
 
 friction:
-  coulomb_velocity: 0.01      # m/s; tanh smoothing of Coulomb friction (stick band, assumed)
+  coulomb_velocity: 0.05      # m/s; tanh smoothing of Coulomb friction. Its slope F_c/v_s is the
+                              # stiffest mode of the model (light telescope, ~3.5 kg effective):
+                              # 0.05 m/s gives h|lambda| ≈ 1.05 at 1 kHz (RK4 limit 2.78), room
+                              # for randomised rigs; 0.01 m/s would be unstable below 2 kHz
+                              # (h|lambda| = 4.7 at 1 kHz). Measured by benchmarks/stiffness.py
 
 end_stops:
   stiffness: 2.0e6            # N/m at the cylinder; stiff rubber stop (assumed)
