@@ -40,7 +40,6 @@ from heave_gym.model.layout import (
     S_U,
     S_UD,
     cylinder_index,
-    pack_params,
 )
 from heave_gym.model.simulator import TIERS, CraneBatch, equilibrium_state, tool_point
 from heave_gym.params import RigParams
@@ -51,6 +50,8 @@ __all__ = [
     "Comparison",
     "Envelope",
     "Excitation",
+    "KernelRun",
+    "ReferenceRun",
     "compare",
     "envelope",
     "kernel_run",
@@ -107,19 +108,28 @@ class Excitation:
         )
 
 
+@dataclass
+class KernelRun:
+    """The kernel's states at every control step and its per-step diagnostics."""
+
+    states: np.ndarray  # (n_steps + 1, 20)
+    diag: np.ndarray  # (n_steps, N_DIAG), kernel.D_* columns
+
+
 def kernel_run(
     rig: RigParams, tier: str, physics_rate: float, excitation: Excitation, n_steps: int
-) -> np.ndarray:
-    """States (n_steps + 1, 20) of the kernel at every control step, from :data:`Q_START`."""
+) -> KernelRun:
+    """Run the experiment through :class:`CraneBatch` (one rig) from :data:`Q_START`."""
     batch = CraneBatch(rig, tier=tier, control_period=CONTROL_PERIOD, physics_rate=physics_rate)
     batch.reset_row(0, Q_START)
     batch.set_heave(0, excitation.heave())
-    out = np.empty((n_steps + 1, N_STATE))
-    out[0] = batch.state[0]
+    states = np.empty((n_steps + 1, N_STATE))
+    diag = np.empty((n_steps, kernel.N_DIAG))
+    states[0] = batch.state[0]
     for k in range(n_steps):
-        batch.step(excitation.command(k * CONTROL_PERIOD)[None, :], "valve")
-        out[k + 1] = batch.state[0]
-    return out
+        diag[k] = batch.step(excitation.command(k * CONTROL_PERIOD)[None, :], "valve")[0]
+        states[k + 1] = batch.state[0]
+    return KernelRun(states, diag)
 
 
 def reference_atol(scale: float = 1.0) -> np.ndarray:
@@ -174,9 +184,7 @@ def reference_run(
             kernel.rates(p, y, cmd, excitation.zdd(t), tier_id, dx)
             return dx.copy()
 
-        sol = solve_ivp(
-            fun, (t0, t0 + CONTROL_PERIOD), x, method="Radau", rtol=rtol, atol=atol
-        )
+        sol = solve_ivp(fun, (t0, t0 + CONTROL_PERIOD), x, method="Radau", rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"Radau failed in period {k} (t = {t0:.2f} s): {sol.message}")
         n_rhs += sol.nfev + sol.njev * N_STATE
@@ -207,7 +215,10 @@ def pressures(
     if tier == "hydraulic":
         return states[:, S_PA : S_PB + 3]
     return np.array(
-        [quasi_static_pressures(p, x, excitation.zdd(t)) for x, t in zip(states, times)]
+        [
+            quasi_static_pressures(p, x, excitation.zdd(t))
+            for x, t in zip(states, times, strict=True)
+        ]
     )
 
 
@@ -268,23 +279,23 @@ def compare(
     kernel_states: np.ndarray,
     reference_states: np.ndarray,
     excitation: Excitation,
+    stored_pressures: bool = True,
 ) -> Comparison:
     """Kernel vs reference at every control step.
 
     For the kinematic tier the kernel's stored pressures (written after every sub-step) are
-    compared with the quasi-static pressures recomputed at the reference state.
+    compared with the quasi-static pressures recomputed at the reference state; with
+    ``stored_pressures=False`` they are recomputed from ``kernel_states`` too (to compare two
+    reference runs, whose pressure columns are not integrated).
     """
     times = CONTROL_PERIOD * np.arange(len(reference_states))
     tp = np.linalg.norm(tool_point(p, kernel_states) - tool_point(p, reference_states), axis=1)
     q4 = np.abs(kernel_states[:, 3] - reference_states[:, 3])
-    pk = kernel_states[:, S_PA : S_PB + 3]
+    if stored_pressures:
+        pk = kernel_states[:, S_PA : S_PB + 3]
+    else:
+        pk = pressures(p, tier, kernel_states, times, excitation)
     pr = pressures(p, tier, reference_states, times, excitation)
     # the initial state's pressures are the equilibrium ones in both runs; skip row 0
     pres = np.abs(pk[1:] - pr[1:])
     return Comparison(float(tp.max()), float(q4.max()), float(pres.max()), float(p[P_PS]))
-
-
-def packed(rig: RigParams) -> np.ndarray:
-    """The rig's parameter vector (float64, contiguous) for :func:`kernel.rates`."""
-    return np.ascontiguousarray(pack_params(rig), dtype=np.float64)
-

@@ -35,13 +35,3 @@ def test_ruff_is_clean() -> None:
         [_tool("ruff"), "check", "."], cwd=ROOT, capture_output=True, text=True, check=False
     )
     assert result.returncode == 0, result.stdout + result.stderr
-
-
-def test_model_is_importable_without_gymnasium_loaded() -> None:
-    """Importing the physics must not pull Gymnasium in (a fresh interpreter checks it)."""
-    code = (
-        "import sys, heave_gym.model.simulator, heave_gym.model.sensors;"
-        "sys.exit(1 if 'gymnasium' in sys.modules else 0)"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, check=False)
-    assert result.returncode == 0

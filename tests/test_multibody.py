@@ -208,7 +208,11 @@ def test_velocity_terms_match_lagrange_equations() -> None:
 
 def test_free_multibody_conserves_energy() -> None:
     """M q̈ + bias(q, q̇, g) = 0 (no joint forces): T + V constant to 1e-6 of the energy
-    exchanged, over 3 s of a tumbling crane and swinging pendulum (DOP853, tight tolerances)."""
+    exchanged, over 3 s of a tumbling crane and swinging pendulum (DOP853, tight tolerances).
+
+    With no cylinder force the telescope slides freely and is flung out to tens of metres, so
+    the run sweeps far through the configuration space; the kinetic energy peaks at ~2 kJ.
+    """
     M = np.empty((4, 4))
     bias = np.empty(4)
     acc = np.empty(4)

@@ -62,7 +62,9 @@ cylinders:
     stroke: 0.1995            # m; l(q1 = 90 deg) = 0.41970
     dead_volume_a: 1.0e-4     # m^3, hoses and ports (DESIGN.md §3)
     dead_volume_b: 1.0e-4
-    leakage: 1.0e-13          # m^3/(s Pa) piston-seal leakage A -> B (assumed: 0.03 L/min at 5 MPa)
+    leakage: 2.0e-14          # m^3/(s Pa) piston-seal leakage A -> B (assumed: 0.006 L/min at
+                              # 5 MPa, a worn servo-cylinder seal; closed valves let the boom
+                              # creep about 1 mm/s at its holding pressure)
     coulomb_friction: 100.0   # N (DESIGN.md §3)
     viscous_friction: 2000.0  # N s/m (DESIGN.md §3)
     valve_nominal_flow: 8.3333e-5     # Q_N = 5 L/min at dp_N per land (DESIGN.md §3)
@@ -77,7 +79,7 @@ cylinders:
     stroke: 0.1959            # l(q2 = 115 deg) = 0.35710
     dead_volume_a: 1.0e-4
     dead_volume_b: 1.0e-4
-    leakage: 1.0e-13
+    leakage: 2.0e-14
     coulomb_friction: 100.0
     viscous_friction: 2000.0
     valve_nominal_flow: 6.6667e-5     # 4 L/min (DESIGN.md §3)
@@ -92,7 +94,7 @@ cylinders:
     stroke: 0.501
     dead_volume_a: 1.0e-4
     dead_volume_b: 1.0e-4
-    leakage: 1.0e-13
+    leakage: 2.0e-14
     coulomb_friction: 100.0
     viscous_friction: 2000.0
     valve_nominal_flow: 6.6667e-5     # 4 L/min (DESIGN.md §3)

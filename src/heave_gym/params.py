@@ -15,7 +15,7 @@ import math
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -24,6 +24,8 @@ __all__ = [
     "CylinderParams",
     "RigParams",
     "config_dir",
+    "inverse_kinematics",
+    "load_analytic",
     "load_rig",
     "load_servo",
     "load_yaml",
@@ -312,21 +314,23 @@ class RigParams(_Frozen):
         return self.links.boom.length, self.links.knuckle.length
 
 
-def _inverse_kinematics_with_margin(
-    rig: RigParams, target: tuple[float, float]
+def inverse_kinematics(
+    rig: RigParams, target: tuple[float, float], margin: float = 0.0, n_scan: int = 501
 ) -> tuple[float, float, float] | None:
-    """A joint vector reaching ``target`` with every joint inside its margined range, or None.
+    """The joint vector (q1, q2, q3) reaching local ``target`` (m) that is furthest from the
+    joint limits, or None if no solution keeps ``margin`` of every joint range free.
 
-    Scans the telescope over its margined range and solves the remaining two-link problem in
-    closed form (elbow with q2 >= 0, the crane's folding direction).
+    Scans the telescope over its (margined) range, solves the remaining two-link problem in
+    closed form (the elbow with q2 ≥ 0, the crane's folding direction), and keeps the solution
+    with the smallest joint-limit cost h(q) of eq. 14.
     """
     L1, L2 = rig.link_lengths
     limits = rig.joint_limits.as_list()
-    margin = rig.workspace.margin
     inner = [(lo + margin * (hi - lo), hi - margin * (hi - lo)) for lo, hi in limits]
     x, y = target
     d2 = x * x + y * y
-    n_scan = 201
+    best: tuple[float, float, float] | None = None
+    best_cost = math.inf
     for k in range(n_scan):
         q3 = inner[2][0] + (inner[2][1] - inner[2][0]) * k / (n_scan - 1)
         ell = L2 + q3
@@ -335,9 +339,23 @@ def _inverse_kinematics_with_margin(
             continue
         q2 = math.acos(cos_q2)
         q1 = math.atan2(y, x) + math.atan2(ell * math.sin(q2), L1 + ell * math.cos(q2))
-        if inner[0][0] <= q1 <= inner[0][1] and inner[1][0] <= q2 <= inner[1][1]:
-            return q1, q2, q3
-    return None
+        solution = (q1, q2, q3)
+        if not all(lo <= q <= hi for q, (lo, hi) in zip(solution, inner, strict=True)):
+            continue
+        cost = sum(
+            ((q - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) ** 2
+            for q, (lo, hi) in zip(solution, limits, strict=True)
+        )
+        if cost < best_cost:
+            best, best_cost = solution, cost
+    return best
+
+
+def _inverse_kinematics_with_margin(
+    rig: RigParams, target: tuple[float, float]
+) -> tuple[float, float, float] | None:
+    """:func:`inverse_kinematics` with the rig's own workspace margin (the validation rule)."""
+    return inverse_kinematics(rig, target, rig.workspace.margin, n_scan=201)
 
 
 class PIDGains(_Frozen):
@@ -359,6 +377,32 @@ class ServoParams(_Frozen):
     nullspace_gain: NonNegative
     min_pressure_drop: Positive
     pid: PIDGains
+
+
+class TrackingGains(_Frozen):
+    """Tool-point tracking: K_p (1/s) on the position error, K_d (-) on the velocity error."""
+
+    kp: NonNegative
+    kd: NonNegative
+
+
+class LQRWeights(_Frozen):
+    """Bryson's-rule scales of the pendulum LQR: angle (rad), rate (rad/s), input (m/s²), and the
+    bound on the integrated LQR velocity (m/s)."""
+
+    angle_max: Positive
+    rate_max: Positive
+    accel_max: Positive
+    velocity_limit: Positive
+
+
+class AnalyticParams(_Frozen):
+    """The analytic controller's top layers (``configs/controllers/analytic.yaml``)."""
+
+    tracking: TrackingGains
+    lqr: LQRWeights
+    toolpoint_speed_limit: Positive
+    residual_speed_limit: Positive
 
 
 def config_dir() -> Path:
@@ -454,18 +498,31 @@ def load_rig(overrides: Mapping[str, Any] | str | Path | None = None) -> RigPara
         raise ValueError(_format_validation_error(error)) from None
 
 
-def load_servo(overrides: Mapping[str, Any] | str | Path | None = None) -> ServoParams:
-    """Load ``configs/controllers/servo.yaml`` with ``overrides`` merged (as :func:`load_rig`)."""
-    base = load_yaml(config_dir() / "controllers" / "servo.yaml")
+_Model = TypeVar("_Model", bound=BaseModel)
+
+
+def _load_controller(
+    model: type[_Model], file: str, overrides: Mapping[str, Any] | str | Path | None
+) -> _Model:
+    base = load_yaml(config_dir() / "controllers" / file)
     if overrides is not None:
         extra = load_yaml(overrides) if isinstance(overrides, (str, Path)) else overrides
         base = _merge(base, extra, "")
     try:
-        return ServoParams.model_validate(base)
+        return model.model_validate(base)
     except ValidationError as error:
-        raise ValueError(
-            _format_validation_error(error).replace("rig parameters", "servo parameters")
-        ) from None
+        message = _format_validation_error(error)
+        raise ValueError(message.replace("rig parameters", f"{file} parameters")) from None
+
+
+def load_servo(overrides: Mapping[str, Any] | str | Path | None = None) -> ServoParams:
+    """Load ``configs/controllers/servo.yaml`` with ``overrides`` merged (as :func:`load_rig`)."""
+    return _load_controller(ServoParams, "servo.yaml", overrides)
+
+
+def load_analytic(overrides: Mapping[str, Any] | str | Path | None = None) -> AnalyticParams:
+    """Load ``configs/controllers/analytic.yaml`` with ``overrides`` merged."""
+    return _load_controller(AnalyticParams, "analytic.yaml", overrides)
 
 
 _NOMINAL: RigParams | None = None

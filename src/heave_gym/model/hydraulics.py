@@ -15,6 +15,7 @@ from heave_gym.model._jit import FASTMATH
 from heave_gym.model.layout import (
     C_AA,
     C_AB,
+    C_COS0,
     C_DPN,
     C_FC,
     C_FV,
@@ -23,8 +24,8 @@ from heave_gym.model.layout import (
     C_PINA,
     C_PINB,
     C_QN,
+    C_SIN0,
     C_STROKE,
-    C_TH0,
     C_V0A,
     C_V0B,
     CYL_STRIDE,
@@ -45,10 +46,28 @@ __all__ = [
     "chamber_rates",
     "cylinder_force",
     "cylinder_geometry",
+    "cylinder_geometry_trig",
     "orifice",
     "quasi_static_actuator",
     "valve_flows",
 ]
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def cylinder_geometry_trig(
+    p: np.ndarray, joint: int, q: float, sin_q: float, cos_q: float
+) -> tuple[float, float]:
+    """:func:`cylinder_geometry` given sin q and cos q (the kernel shares them)."""
+    base = P_CYL + joint * CYL_STRIDE
+    if joint == 2:
+        return q - p[base + C_LCLOSED], 1.0
+    a = p[base + C_PINA]
+    b = p[base + C_PINB]
+    # θ = θ0 + q by the angle-addition formulas
+    cos_theta = p[base + C_COS0] * cos_q - p[base + C_SIN0] * sin_q
+    sin_theta = p[base + C_SIN0] * cos_q + p[base + C_COS0] * sin_q
+    length = math.sqrt(a * a + b * b - 2.0 * a * b * cos_theta)
+    return length - p[base + C_LCLOSED], a * b * sin_theta / length
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -58,14 +77,7 @@ def cylinder_geometry(p: np.ndarray, joint: int, q: float) -> tuple[float, float
     Revolute joints (0, 1): law of cosines between the two pins, l = √(a² + b² − 2ab cos θ),
     θ = θ0 + q, r = ab sin θ / l. Telescope (2): the cylinder acts along the joint, l = q.
     """
-    base = P_CYL + joint * CYL_STRIDE
-    if joint == 2:
-        return q - p[base + C_LCLOSED], 1.0
-    a = p[base + C_PINA]
-    b = p[base + C_PINB]
-    theta = p[base + C_TH0] + q
-    length = math.sqrt(a * a + b * b - 2.0 * a * b * math.cos(theta))
-    return length - p[base + C_LCLOSED], a * b * math.sin(theta) / length
+    return cylinder_geometry_trig(p, joint, q, math.sin(q), math.cos(q))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

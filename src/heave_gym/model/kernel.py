@@ -34,13 +34,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from heave_gym.model._jit import FASTMATH
 from heave_gym.model.hydraulics import (
     chamber_rates,
     cylinder_force,
     cylinder_geometry,
+    cylinder_geometry_trig,
     quasi_static_actuator,
     valve_flows,
 )
@@ -78,7 +79,7 @@ from heave_gym.model.layout import (
     S_U,
     S_UD,
 )
-from heave_gym.model.multibody import mass_matrix_and_bias, solve_spd4
+from heave_gym.model.multibody import mass_matrix_and_bias_trig, solve_spd4
 from heave_gym.model.servo import resolve_redundancy, servo_opening
 
 TIER_HYDRAULIC = 0
@@ -107,6 +108,7 @@ __all__ = [
     "TIER_HYDRAULIC",
     "TIER_KINEMATIC",
     "advance",
+    "advance_parallel",
     "gravity_load",
     "rates",
 ]
@@ -147,12 +149,23 @@ def _hydraulic_rates(
 ) -> float:
     """Fill ``dx`` with the full model's state rates; return the supply power (W)."""
     g_eff = p[P_G] + zdd
-    mass_matrix_and_bias(p, x[0:4], x[S_QD : S_QD + 4], g_eff, M, rhs)
+    # three sin/cos pairs serve the multibody terms and the cylinder geometry
+    s1, c1 = math.sin(x[0]), math.cos(x[0])
+    s2, c2 = math.sin(x[1]), math.cos(x[1])
+    s4, c4 = math.sin(x[3]), math.cos(x[3])
+    s12 = s1 * c2 - c1 * s2
+    c12 = c1 * c2 + s1 * s2
+    mass_matrix_and_bias_trig(p, s1, c1, s12, c12, s4, c4, x[2], x[S_QD : S_QD + 4], g_eff, M, rhs)
     wv = p[P_WV]
     zv = p[P_ZV]
     power = 0.0
     for j in range(3):
-        pos, arm = cylinder_geometry(p, j, x[j])
+        if j == 0:
+            pos, arm = cylinder_geometry_trig(p, 0, x[0], s1, c1)
+        elif j == 1:
+            pos, arm = cylinder_geometry_trig(p, 1, x[1], s2, c2)
+        else:
+            pos, arm = cylinder_geometry(p, 2, x[2])
         vel = arm * x[S_QD + j]
         p_a = x[S_PA + j]
         p_b = x[S_PB + j]
@@ -354,10 +367,10 @@ def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def advance(
-    state: np.ndarray,
+def _advance_row(
+    x: np.ndarray,
     servo_state: np.ndarray,
-    plant: np.ndarray,
+    p: np.ndarray,
     nominal: np.ndarray,
     gains: np.ndarray,
     heave_amp: np.ndarray,
@@ -366,12 +379,91 @@ def advance(
     command: np.ndarray,
     mode: int,
     tier: int,
-    t0: np.ndarray,
+    t0: float,
     dt: float,
     n_sub: int,
     diag: np.ndarray,
 ) -> None:
-    """Advance every rig by ``n_sub`` RK4 sub-steps of ``dt`` seconds, in place.
+    """Advance one rig by ``n_sub`` RK4 sub-steps (see :func:`advance`)."""
+    k1 = np.empty(N_STATE)
+    k2 = np.empty(N_STATE)
+    k3 = np.empty(N_STATE)
+    k4 = np.empty(N_STATE)
+    xs = np.empty(N_STATE)
+    backup = np.empty(N_STATE)
+    M = np.empty((4, 4))
+    rhs = np.empty(4)
+    acc = np.empty(4)
+    aux = np.empty(6)
+    pinv = np.empty((3, 2))
+    qd_ref = np.empty(3)
+    cmd = np.empty(3)
+    zdd = np.empty(2 * n_sub + 1)
+    half = 0.5 * dt
+    for c in range(diag.shape[0]):
+        diag[c] = 0.0
+    _heave_accelerations(heave_amp, heave_omega, heave_phase, t0, half, zdd)
+    n_contact = 0
+    n_relief = 0
+    n_saturated = 0
+    energy = 0.0
+    for sub in range(n_sub):
+        for c in range(N_STATE):
+            backup[c] = x[c]
+        if _substep_command(
+            p, nominal, gains, x, command, mode, servo_state, dt, pinv, qd_ref, cmd
+        ):
+            n_saturated += 1
+        z0 = zdd[2 * sub]
+        zm = zdd[2 * sub + 1]
+        z1 = zdd[2 * sub + 2]
+        if tier == TIER_HYDRAULIC:
+            e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc)
+            for c in range(N_STATE):
+                xs[c] = x[c] + half * k1[c]
+            e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc)
+            for c in range(N_STATE):
+                xs[c] = x[c] + half * k2[c]
+            e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc)
+            for c in range(N_STATE):
+                xs[c] = x[c] + dt * k3[c]
+            e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc)
+        else:
+            e1 = _kinematic_rates(p, x, cmd, z0, k1, aux)
+            for c in range(N_STATE):
+                xs[c] = x[c] + half * k1[c]
+            e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux)
+            for c in range(N_STATE):
+                xs[c] = x[c] + half * k2[c]
+            e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux)
+            for c in range(N_STATE):
+                xs[c] = x[c] + dt * k3[c]
+            e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux)
+        for c in range(N_STATE):
+            x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+        energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+        if tier == TIER_KINEMATIC:
+            # quasi-static pressures belong to the state at the end of the sub-step
+            _kinematic_rates(p, x, cmd, z1, k1, aux)
+        contact, relief = _project(p, x, tier, aux)
+        n_contact += contact
+        n_relief += relief
+        finite = True
+        for c in range(N_STATE):
+            if not math.isfinite(x[c]):
+                finite = False
+        if not finite:
+            for c in range(N_STATE):
+                x[c] = backup[c]
+            diag[D_NONFINITE] = 1.0
+            break
+    diag[D_STOP] = n_contact / n_sub
+    diag[D_RELIEF] = n_relief / n_sub
+    diag[D_SATURATION] = n_saturated / n_sub
+    diag[D_SUPPLY_ENERGY] = energy
+
+
+_ADVANCE_DOC = """Advance every rig by ``n_sub`` RK4 sub-steps of ``dt`` seconds, in place.
 
     Parameters
     ----------
@@ -400,83 +492,60 @@ def advance(
     diag : (N, N_DIAG) float64
         Per-period diagnostics, overwritten.
     """
-    n_rigs = state.shape[0]
-    k1 = np.empty(N_STATE)
-    k2 = np.empty(N_STATE)
-    k3 = np.empty(N_STATE)
-    k4 = np.empty(N_STATE)
-    xs = np.empty(N_STATE)
-    backup = np.empty(N_STATE)
-    M = np.empty((4, 4))
-    rhs = np.empty(4)
-    acc = np.empty(4)
-    aux = np.empty(6)
-    pinv = np.empty((3, 2))
-    qd_ref = np.empty(3)
-    cmd = np.empty(3)
-    zdd = np.empty(2 * n_sub + 1)
-    half = 0.5 * dt
-    for i in range(n_rigs):
-        for c in range(diag.shape[1]):
-            diag[i, c] = 0.0
-        p = plant[i]
-        x = state[i]
-        _heave_accelerations(heave_amp[i], heave_omega[i], heave_phase[i], t0[i], half, zdd)
-        n_contact = 0
-        n_relief = 0
-        n_saturated = 0
-        energy = 0.0
-        for sub in range(n_sub):
-            for c in range(N_STATE):
-                backup[c] = x[c]
-            if _substep_command(
-                p, nominal, gains, x, command[i], mode, servo_state[i], dt, pinv, qd_ref, cmd
-            ):
-                n_saturated += 1
-            z0 = zdd[2 * sub]
-            zm = zdd[2 * sub + 1]
-            z1 = zdd[2 * sub + 2]
-            if tier == TIER_HYDRAULIC:
-                e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + half * k1[c]
-                e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + half * k2[c]
-                e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + dt * k3[c]
-                e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc)
-            else:
-                e1 = _kinematic_rates(p, x, cmd, z0, k1, aux)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + half * k1[c]
-                e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + half * k2[c]
-                e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux)
-                for c in range(N_STATE):
-                    xs[c] = x[c] + dt * k3[c]
-                e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux)
-            for c in range(N_STATE):
-                x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
-            energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-            if tier == TIER_KINEMATIC:
-                # quasi-static pressures belong to the state at the end of the sub-step
-                _kinematic_rates(p, x, cmd, z1, k1, aux)
-            contact, relief = _project(p, x, tier, aux)
-            n_contact += contact
-            n_relief += relief
-            finite = True
-            for c in range(N_STATE):
-                if not math.isfinite(x[c]):
-                    finite = False
-            if not finite:
-                for c in range(N_STATE):
-                    x[c] = backup[c]
-                diag[i, D_NONFINITE] = 1.0
-                break
-        diag[i, D_STOP] = n_contact / n_sub
-        diag[i, D_RELIEF] = n_relief / n_sub
-        diag[i, D_SATURATION] = n_saturated / n_sub
-        diag[i, D_SUPPLY_ENERGY] = energy
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def advance(
+    state: np.ndarray,
+    servo_state: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    gains: np.ndarray,
+    heave_amp: np.ndarray,
+    heave_omega: np.ndarray,
+    heave_phase: np.ndarray,
+    command: np.ndarray,
+    mode: int,
+    tier: int,
+    t0: np.ndarray,
+    dt: float,
+    n_sub: int,
+    diag: np.ndarray,
+) -> None:
+    for i in range(state.shape[0]):
+        _advance_row(
+            state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
+            heave_phase[i], command[i], mode, tier, t0[i], dt, n_sub, diag[i],
+        )  # fmt: skip
+
+
+@njit(cache=True, fastmath=FASTMATH, parallel=True)
+def advance_parallel(
+    state: np.ndarray,
+    servo_state: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    gains: np.ndarray,
+    heave_amp: np.ndarray,
+    heave_omega: np.ndarray,
+    heave_phase: np.ndarray,
+    command: np.ndarray,
+    mode: int,
+    tier: int,
+    t0: np.ndarray,
+    dt: float,
+    n_sub: int,
+    diag: np.ndarray,
+) -> None:
+    # Rows are independent, so threads give bit-identical results to the serial driver.
+    for i in prange(state.shape[0]):
+        _advance_row(
+            state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
+            heave_phase[i], command[i], mode, tier, t0[i], dt, n_sub, diag[i],
+        )  # fmt: skip
+
+
+advance.__doc__ = _ADVANCE_DOC
+advance_parallel.__doc__ = _ADVANCE_DOC.replace(
+    "Advance every", "Threaded :func:`advance`: advance every", 1
+)

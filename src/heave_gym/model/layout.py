@@ -20,6 +20,8 @@ columns      meaning                                                unit
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from heave_gym.params import RigParams
@@ -48,10 +50,11 @@ P_ES_K, P_ES_C = 31, 32
 P_HEAVE_LIMIT = 33
 P_KIN_LAG = 34
 P_CYL = 35  # start of the three cylinder blocks
-CYL_STRIDE = 14
+CYL_STRIDE = 16
 # offsets inside one cylinder block
 C_AA, C_AB, C_PINA, C_PINB, C_TH0, C_LCLOSED, C_STROKE = 0, 1, 2, 3, 4, 5, 6
 C_V0A, C_V0B, C_LEAK, C_FC, C_FV, C_QN, C_DPN = 7, 8, 9, 10, 11, 12, 13
+C_COS0, C_SIN0 = 14, 15  # cos and sin of angle_offset, so the kernel adds angles without trig
 # Switches, 1.0 = on. The energy-balance validation turns dissipation off through them.
 P_SW_FRICTION = P_CYL + 3 * CYL_STRIDE  # cylinder friction
 P_SW_LEAKAGE = P_SW_FRICTION + 1  # piston leakage
@@ -110,6 +113,8 @@ def pack_params(rig: RigParams) -> np.ndarray:
             cyl.viscous_friction,
             cyl.valve_nominal_flow,
             cyl.valve_nominal_pressure_drop,
+            math.cos(cyl.angle_offset),
+            math.sin(cyl.angle_offset),
         ]
         start = P_CYL + j * CYL_STRIDE
         p[start : start + CYL_STRIDE] = block

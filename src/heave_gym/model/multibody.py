@@ -38,7 +38,7 @@ from heave_gym.model.layout import (
     P_MC,
 )
 
-__all__ = ["mass_matrix_and_bias", "solve_spd4"]
+__all__ = ["mass_matrix_and_bias", "mass_matrix_and_bias_trig", "solve_spd4"]
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -76,13 +76,42 @@ def mass_matrix_and_bias(
 
     ``q``, ``qd`` hold at least four entries (q1..q4 and rates); ``g_eff`` = g + z̈ (m/s²).
     """
+    q1, q2 = q[0], q[1]
+    mass_matrix_and_bias_trig(
+        p,
+        math.sin(q1),
+        math.cos(q1),
+        math.sin(q1 - q2),
+        math.cos(q1 - q2),
+        math.sin(q[3]),
+        math.cos(q[3]),
+        q[2],
+        qd,
+        g_eff,
+        M,
+        bias,
+    )
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def mass_matrix_and_bias_trig(
+    p: np.ndarray,
+    s1: float,
+    c1: float,
+    s12: float,
+    c12: float,
+    s4: float,
+    c4: float,
+    q3: float,
+    qd: np.ndarray,
+    g_eff: float,
+    M: np.ndarray,
+    bias: np.ndarray,
+) -> None:
+    """:func:`mass_matrix_and_bias` given the sines and cosines of q1, q1 − q2 and q4."""
     L1 = p[P_L1]
     L2 = p[P_L2]
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     qd1, qd2, qd3, qd4 = qd[0], qd[1], qd[2], qd[3]
-    s1, c1 = math.sin(q1), math.cos(q1)
-    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
-    s4, c4 = math.sin(q4), math.cos(q4)
     phid = qd1 - qd2
     for r in range(4):
         bias[r] = 0.0

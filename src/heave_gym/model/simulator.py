@@ -43,6 +43,7 @@ __all__ = [
     "tool_point",
 ]
 
+PARALLEL_MIN_ROWS = 16  # batches at least this large use the threaded kernel driver
 TIERS = {"hydraulic": kernel.TIER_HYDRAULIC, "kinematic": kernel.TIER_KINEMATIC}
 MODES = {
     "valve": kernel.MODE_VALVE,
@@ -207,7 +208,9 @@ class CraneBatch:
         """
         mode_id = MODES[mode] if isinstance(mode, str) else int(mode)
         np.copyto(self.command, command)
-        kernel.advance(
+        # threads pay off only for batches; one rig runs serially without launch overhead
+        driver = kernel.advance_parallel if self.n >= PARALLEL_MIN_ROWS else kernel.advance
+        driver(
             self.state,
             self.servo_state,
             self.plant,

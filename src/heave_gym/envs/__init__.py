@@ -1,0 +1,28 @@
+"""Gymnasium environments of heave_gym (registered by ``import heave_gym``)."""
+
+from __future__ import annotations
+
+from heave_gym.envs.crane_env import HeaveCraneEnv
+from heave_gym.envs.scenarios import SCENARIO_NAMES, Scenario, load_scenario
+from heave_gym.envs.task import ACTION_MODES, MODEL_TIERS, RandomizationRanges, RewardWeights
+from heave_gym.envs.vector_env import HeaveCraneVectorEnv
+
+__all__ = [
+    "ACTION_MODES",
+    "ENV_IDS",
+    "MODEL_TIERS",
+    "SCENARIO_NAMES",
+    "HeaveCraneEnv",
+    "HeaveCraneVectorEnv",
+    "RandomizationRanges",
+    "RewardWeights",
+    "Scenario",
+    "load_scenario",
+]
+
+ENV_IDS = {
+    "A": "HeaveCrane-ScenarioA-v0",
+    "B": "HeaveCrane-ScenarioB-v0",
+    "C": "HeaveCrane-ScenarioC-v0",
+    "SeaState": "HeaveCrane-SeaState-v0",
+}

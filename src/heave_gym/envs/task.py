@@ -1,0 +1,537 @@
+"""The batched task behind both environments: N rigs, their scenario, sensors, reward and cost.
+
+:class:`HeaveCraneEnv` is a :class:`CraneTask` of one row and :class:`HeaveCraneVectorEnv` one
+of N rows, so the single and the vector environment share every line of physics and task
+logic. Every row has its own random generator, sensor-noise key and episode, so row i of a
+vector env seeded ``s`` reproduces a single env seeded ``s + i`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from heave_gym.envs.scenarios import Scenario, load_scenario, reference_at
+from heave_gym.model import kernel, sensors
+from heave_gym.model.control_laws import ToolPointLaw
+from heave_gym.model.kinematics import jacobian
+from heave_gym.model.layout import (
+    C_FC,
+    C_FV,
+    C_QN,
+    P_BC,
+    P_BETA,
+    P_LC,
+    P_MC,
+    S_PA,
+    S_PB,
+    S_QD,
+    S_U,
+    cylinder_index,
+)
+from heave_gym.model.simulator import CraneBatch, tool_point
+from heave_gym.params import (
+    AnalyticParams,
+    RigParams,
+    ServoParams,
+    inverse_kinematics,
+    load_analytic,
+    load_rig,
+    load_servo,
+)
+
+__all__ = [
+    "ACTION_MODES",
+    "MODEL_TIERS",
+    "OBSERVATION_BOUND",
+    "CraneTask",
+    "ObservationLayout",
+    "RandomizationRanges",
+    "RewardWeights",
+]
+
+ACTION_MODES = ("toolpoint_velocity", "joint_velocity", "valve", "residual")
+MODEL_TIERS = ("hydraulic", "kinematic")
+OBSERVATION_BOUND = 5.0  # the observation Box is [-5, 5]; values are clipped into it
+PHYSICS_RATE = 1000.0  # Hz: RK4 sub-steps per second (benchmarks/stiffness.py)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and scales of the per-step reward (dimensionless).
+
+    r = alive − tracking (e/e_s)² − angle (q4/θ_s)² − rate (q̇4/ω_s)² − action |a|²/n
+        − action_rate |a − a_prev|²/n
+
+    with e the global tool-point error (m), q4 and q̇4 the true payload angle (rad) and rate
+    (rad/s), a the (clipped) action of dimension n. The alive bonus makes an early termination
+    cost the reward the episode would still have earned.
+    """
+
+    alive: float = 1.0
+    tracking: float = 1.0
+    angle: float = 0.5
+    rate: float = 0.1
+    action: float = 0.01
+    action_rate: float = 0.05
+    tracking_scale: float = 0.1  # m
+    angle_scale: float = 0.5  # rad
+    rate_scale: float = 2.0  # rad/s
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"reward_weights.{item.name} = {value!r}: expected a finite number >= 0"
+                )
+        for name in ("tracking_scale", "angle_scale", "rate_scale"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"reward_weights.{name} = {getattr(self, name)}: expected > 0")
+
+
+@dataclass(frozen=True)
+class RandomizationRanges:
+    """Per-episode draws of the true plant when ``randomize=True`` (uniform in [low, high]).
+
+    Payload mass (kg), payload length L_C (m), hinge damping (N m s), bulk modulus (Pa), and
+    multiplicative factors on every valve's nominal flow and every cylinder's friction. The
+    controller and the inner layers keep using the nominal rig.
+    """
+
+    payload_mass: tuple[float, float] = (1.5, 2.5)
+    payload_length: tuple[float, float] = (0.25, 0.35)
+    payload_damping: tuple[float, float] = (0.01, 0.04)
+    bulk_modulus: tuple[float, float] = (6.0e8, 1.0e9)
+    valve_flow_factor: tuple[float, float] = (0.9, 1.1)
+    friction_factor: tuple[float, float] = (0.5, 1.5)
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            low, high = getattr(self, item.name)
+            if not (0 < low <= high and math.isfinite(high)):
+                raise ValueError(
+                    f"randomize_ranges.{item.name} = {(low, high)}: expected 0 < low <= high"
+                )
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Names, units and scaling of the observation: obs = (value − center) / scale."""
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    center: np.ndarray
+    scale: np.ndarray
+
+    def decode(self, obs: np.ndarray) -> np.ndarray:
+        """Physical values (float64) from observations (…, n_obs)."""
+        return np.asarray(obs, dtype=np.float64) * self.scale + self.center
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+def _observation_layout(rig: RigParams, servo: ServoParams, action_dim: int) -> ObservationLayout:
+    limits = rig.joint_limits.as_list()
+    ps, pt = rig.hydraulics.supply_pressure, rig.hydraulics.tank_pressure
+    rows: list[tuple[str, str, float, float]] = []
+    for j, (lo, hi) in enumerate(limits):
+        unit = "m" if j == 2 else "rad"
+        rows.append((f"q{j + 1}", unit, 0.5 * (lo + hi), 0.5 * (hi - lo)))
+    for j, vlim in enumerate(servo.joint_velocity_limits):
+        rows.append((f"q{j + 1}_rate", "m/s" if j == 2 else "rad/s", 0.0, vlim))
+    rows += [("q4", "rad", 0.0, math.pi / 2), ("q4_rate", "rad/s", 0.0, 5.0)]
+    for prefix, scale in (("tool_point", 1.0), ("reference", 1.0)):
+        rows += [(f"{prefix}_x", "m", 1.0, scale), (f"{prefix}_y", "m", 0.8, scale)]
+    rows += [("reference_rate_x", "m/s", 0.0, 0.5), ("reference_rate_y", "m/s", 0.0, 0.5)]
+    rows += [("error_x", "m", 0.0, 0.5), ("error_y", "m", 0.0, 0.5)]
+    rows += [("heave", "m", 0.0, rig.platform.heave_limit), ("heave_rate", "m/s", 0.0, 0.6)]
+    for side in ("a", "b"):
+        for name in ("boom", "knuckle", "telescope"):
+            rows.append((f"pressure_{name}_{side}", "Pa", 0.5 * (ps + pt), 0.5 * (ps - pt)))
+    rows += [(f"previous_action_{k}", "-", 0.0, 1.0) for k in range(action_dim)]
+    names, units, center, scale = zip(*rows, strict=True)
+    return ObservationLayout(names, units, np.array(center), np.array(scale))
+
+
+def _check_choice(name: str, value: object, choices: Sequence[str]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} = {value!r}: expected one of {list(choices)}")
+
+
+class CraneTask:
+    """N rigs running one scenario. See :class:`heave_gym.envs.HeaveCraneEnv` for the
+    meaning of the arguments."""
+
+    def __init__(
+        self,
+        n: int,
+        scenario: str | Path | Scenario = "A",
+        model: str = "hydraulic",
+        action_mode: str = "toolpoint_velocity",
+        control_hz: float = 50.0,
+        params: Mapping[str, Any] | str | Path | None = None,
+        sensor_noise: bool = True,
+        randomize: bool = False,
+        randomize_ranges: RandomizationRanges | None = None,
+        reward_weights: RewardWeights | Mapping[str, float] | None = None,
+        max_pendulum_angle: float = math.pi / 2,
+        max_tool_point_error: float = 0.5,
+        cost_pendulum_angle: float = math.radians(30.0),
+    ) -> None:
+        _check_choice("model", model, MODEL_TIERS)
+        _check_choice("action_mode", action_mode, ACTION_MODES)
+        if not (isinstance(control_hz, (int, float)) and control_hz > 0):
+            raise ValueError(f"control_hz = {control_hz!r}: expected a positive rate (Hz)")
+        n_sub = PHYSICS_RATE / control_hz
+        if abs(n_sub - round(n_sub)) > 1e-9:
+            raise ValueError(
+                f"control_hz = {control_hz}: expected a divisor of the {PHYSICS_RATE:.0f} Hz "
+                "physics rate (e.g. 10, 20, 25, 50, 100, 200)"
+            )
+        for name, value in (
+            ("max_pendulum_angle", max_pendulum_angle),
+            ("max_tool_point_error", max_tool_point_error),
+            ("cost_pendulum_angle", cost_pendulum_angle),
+        ):
+            if not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"{name} = {value!r}: expected a positive number")
+        self.n = n
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.model = model
+        self.action_mode = action_mode
+        self.control_hz = float(control_hz)
+        self.control_period = 1.0 / self.control_hz
+        self.max_steps = round(self.scenario.duration * self.control_hz)
+        self.rig: RigParams = load_rig(params)
+        self.servo: ServoParams = load_servo()
+        self.analytic: AnalyticParams = load_analytic()
+        self.sensor_noise = bool(sensor_noise)
+        self.randomize = bool(randomize)
+        self.randomize_ranges = randomize_ranges or RandomizationRanges()
+        if reward_weights is None:
+            reward_weights = RewardWeights()
+        elif isinstance(reward_weights, Mapping):
+            valid = {item.name for item in fields(RewardWeights)}
+            unknown = sorted(set(reward_weights) - valid)
+            if unknown:
+                raise ValueError(
+                    f"reward_weights: unknown keys {unknown}; expected some of {sorted(valid)}"
+                )
+            reward_weights = RewardWeights(**reward_weights)
+        self.reward_weights = reward_weights
+        self.max_pendulum_angle = float(max_pendulum_angle)
+        self.max_tool_point_error = float(max_tool_point_error)
+        self.cost_pendulum_angle = float(cost_pendulum_angle)
+
+        self.action_dim = 2 if action_mode in ("toolpoint_velocity", "residual") else 3
+        self.layout = _observation_layout(self.rig, self.servo, self.action_dim)
+        self.obs_dim = len(self.layout.names)
+        self.batch = CraneBatch(
+            self.rig,
+            n=n,
+            tier=model,
+            control_period=self.control_period,
+            physics_rate=PHYSICS_RATE,
+            servo=self.servo,
+        )
+        self.nominal_plant = self.batch.plant[0].copy()
+        self.kernel_mode = {
+            "toolpoint_velocity": kernel.MODE_TOOLPOINT_VELOCITY,
+            "residual": kernel.MODE_TOOLPOINT_VELOCITY,
+            "joint_velocity": kernel.MODE_JOINT_VELOCITY,
+            "valve": kernel.MODE_VALVE,
+        }[action_mode]
+        self.residual_law = (
+            ToolPointLaw(self.rig, self.analytic, self.control_period, n)
+            if action_mode == "residual"
+            else None
+        )
+        start = inverse_kinematics(self.rig, self.scenario.initial.tool_point)
+        if start is None:
+            raise ValueError(
+                f"scenario {self.scenario.name}: initial.tool_point = "
+                f"{list(self.scenario.initial.tool_point)} is outside the rig's workspace"
+            )
+        self.start_joints = start
+        self.sensor_vec = sensors.sensor_vector(self.rig.sensors)
+
+        # per-row episode state
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
+        self.keys = np.zeros(n, dtype=np.uint64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.imu_bias = np.zeros(n)
+        self.previous_action = np.zeros((n, self.action_dim))
+        self.measurement = np.zeros((n, sensors.N_MEAS))
+        self.observation = np.zeros((n, self.obs_dim), dtype=np.float32)
+        self.clipped_actions = np.zeros(n, dtype=np.int64)
+
+    # --- reset ----------------------------------------------------------------------------
+    def reset_row(self, row: int, rng: np.random.Generator) -> None:
+        """Start a new episode on ``row`` drawing everything random from ``rng``."""
+        self.rngs[row] = rng
+        if self.randomize:
+            self.batch.plant[row] = self._randomized_plant(rng)
+        heave = self.scenario.draw_heave(rng, self.rig.platform.heave_limit)
+        self.batch.set_heave(row, heave)
+        initial = self.scenario.initial
+        spread = initial.pendulum_angle_spread
+        angle = initial.pendulum_angle + (rng.uniform(-spread, spread) if spread > 0 else 0.0)
+        self.batch.reset_row(row, (*self.start_joints, angle), qd4=initial.pendulum_rate)
+        self.keys[row] = sensors.draw_key(rng)
+        self.imu_bias[row] = sensors.draw_imu_bias(rng, self.rig.sensors)
+        self.steps[row] = 0
+        self.previous_action[row] = 0.0
+        self.clipped_actions[row] = 0
+        if self.residual_law is not None:
+            self.residual_law.reset(np.array([row]))
+        rows = np.array([row])
+        self._measure(rows)
+        self._observe(rows)
+
+    def _randomized_plant(self, rng: np.random.Generator) -> np.ndarray:
+        ranges = self.randomize_ranges
+        p = self.nominal_plant.copy()
+        p[P_MC] = rng.uniform(*ranges.payload_mass)
+        p[P_LC] = rng.uniform(*ranges.payload_length)
+        p[P_BC] = rng.uniform(*ranges.payload_damping)
+        p[P_BETA] = rng.uniform(*ranges.bulk_modulus)
+        flow = rng.uniform(*ranges.valve_flow_factor)
+        friction = rng.uniform(*ranges.friction_factor)
+        for j in range(3):
+            p[cylinder_index(j, C_QN)] *= flow
+            p[cylinder_index(j, C_FC)] *= friction
+            p[cylinder_index(j, C_FV)] *= friction
+        return p
+
+    # --- step -----------------------------------------------------------------------------
+    def validate_action(self, action: object) -> tuple[np.ndarray, np.ndarray]:
+        """(clipped float64 actions (N, dim), per-row clipped flag); raises on bad input."""
+        array = np.asarray(action, dtype=np.float64)
+        expected = (self.n, self.action_dim)
+        if array.shape != expected and not (self.n == 1 and array.shape == expected[1:]):
+            shape = expected[1:] if self.n == 1 else expected
+            raise ValueError(
+                f"action of shape {array.shape}: expected {shape} for "
+                f"action_mode={self.action_mode!r}"
+            )
+        array = array.reshape(expected)
+        if not np.all(np.isfinite(array)):
+            raise ValueError(
+                f"action = {array.tolist()}: expected finite values (got NaN or infinity)"
+            )
+        clipped = np.clip(array, -1.0, 1.0)
+        return clipped, np.any(clipped != array, axis=1)
+
+    def physical_command(self, action: np.ndarray) -> np.ndarray:
+        """Kernel command (N, 3) for clipped actions in [-1, 1]."""
+        command = np.zeros((self.n, 3))
+        mode = self.action_mode
+        if mode == "valve":
+            command[:] = action
+        elif mode == "joint_velocity":
+            command[:] = action * np.asarray(self.servo.joint_velocity_limits)
+        elif mode == "toolpoint_velocity":
+            command[:, :2] = action * self.analytic.toolpoint_speed_limit
+        else:
+            command[:, :2] = self.baseline_command() + action * self.analytic.residual_speed_limit
+        return command
+
+    def baseline_command(self) -> np.ndarray:
+        """The analytic tool-point law's command (N, 2) from the current observation."""
+        assert self.residual_law is not None
+        values = self.layout.decode(self.observation)
+        return self._law_command(self.residual_law, values)
+
+    def _law_command(self, law: ToolPointLaw, values: np.ndarray) -> np.ndarray:
+        ix = self.layout.index
+        q = values[:, ix("q1") : ix("q3") + 1]
+        qd = values[:, ix("q1_rate") : ix("q3_rate") + 1]
+        L1, L2 = self.rig.link_lengths
+        xd = np.empty((self.n, 2))
+        for i in range(self.n):
+            j = jacobian(q[i, 0], q[i, 1], q[i, 2], L1, L2)
+            xd[i, 0] = j[0] * qd[i, 0] + j[1] * qd[i, 1] + j[2] * qd[i, 2]
+            xd[i, 1] = j[3] * qd[i, 0] + j[4] * qd[i, 1] + j[5] * qd[i, 2]
+        return law(
+            values[:, ix("tool_point_x") : ix("tool_point_y") + 1],
+            xd,
+            values[:, ix("reference_x") : ix("reference_y") + 1],
+            values[:, ix("reference_rate_x") : ix("reference_rate_y") + 1],
+            values[:, ix("q4")],
+            values[:, ix("q4_rate")],
+        )
+
+    def step(self, action: object) -> dict[str, np.ndarray]:
+        """Advance all rows one control period; return per-row step results (arrays)."""
+        clipped, was_clipped = self.validate_action(action)
+        command = self.physical_command(clipped)
+        diag = self.batch.step(command, self.kernel_mode).copy()
+        self.steps += 1
+        self.clipped_actions += was_clipped
+        rows = np.arange(self.n)
+        self._measure(rows)
+        truth = self.true_quantities()
+        terms = self._reward_terms(truth, clipped)
+        self.previous_action[:] = clipped
+        self._observe(rows)
+        reward = sum(terms.values())
+        cost_terms = {
+            "joint_stop": (diag[:, kernel.D_STOP] > 0).astype(np.float64),
+            "pressure_relief": (diag[:, kernel.D_RELIEF] > 0).astype(np.float64),
+            "valve_saturation": (diag[:, kernel.D_SATURATION] > 0).astype(np.float64),
+            "pendulum_angle": (np.abs(truth["pendulum_angle"]) > self.cost_pendulum_angle).astype(
+                np.float64
+            ),
+        }
+        terminated = (np.abs(truth["pendulum_angle"]) > self.max_pendulum_angle) | (
+            truth["tool_point_error"] > self.max_tool_point_error
+        )
+        truncated = self.steps >= self.max_steps
+        return {
+            "reward": reward,
+            "terminated": terminated,
+            "truncated": truncated & ~terminated,
+            "reward_terms": terms,
+            "cost": sum(cost_terms.values()),
+            "cost_terms": cost_terms,
+            "action_clipped": was_clipped,
+            "supply_energy": diag[:, kernel.D_SUPPLY_ENERGY],
+            **truth,
+        }
+
+    # --- measurements, observations, truth ---------------------------------------------------
+    def heave(self) -> tuple[np.ndarray, np.ndarray]:
+        """True platform heave z (m) and rate ż (m/s) of every row at its current time."""
+        b = self.batch
+        phase = b.heave_omega * b.time[:, None] + b.heave_phase
+        z = np.sum(b.heave_amp * np.sin(phase), axis=1)
+        zd = np.sum(b.heave_amp * b.heave_omega * np.cos(phase), axis=1)
+        return z, zd
+
+    def _measure(self, rows: np.ndarray) -> None:
+        z, zd = self.heave()
+        heave = np.stack([z[rows], zd[rows]], axis=1)
+        out = np.empty((len(rows), sensors.N_MEAS))
+        sensors.measure_batch(
+            self.batch.state[rows],
+            heave,
+            self.keys[rows],
+            self.steps[rows],
+            self.imu_bias[rows],
+            self.sensor_vec,
+            self.sensor_noise,
+            out,
+        )
+        self.measurement[rows] = out
+
+    def _observe(self, rows: np.ndarray) -> None:
+        m = self.measurement[rows]
+        time = self.batch.time[rows]
+        ref_global, ref_rate_global = reference_at(self.scenario.reference, time)
+        heave = m[:, sensors.M_HEAVE]
+        heave_rate = m[:, sensors.M_HEAVE_RATE]
+        # the local reference is the global one minus the heave the MRU measures (paper §4.3)
+        ref_local = ref_global - np.stack([np.zeros_like(heave), heave], axis=1)
+        ref_rate_local = ref_rate_global - np.stack([np.zeros_like(heave_rate), heave_rate], axis=1)
+        joints = np.zeros((len(rows), 20))
+        joints[:, 0:3] = m[:, sensors.M_Q : sensors.M_Q + 3]
+        point = tool_point(self.nominal_plant, joints)
+        values = np.concatenate(
+            [
+                m[:, sensors.M_Q : sensors.M_Q + 3],
+                m[:, sensors.M_QD : sensors.M_QD + 3],
+                m[:, [sensors.M_Q4, sensors.M_Q4D]],
+                point,
+                ref_local,
+                ref_rate_local,
+                ref_local - point,
+                m[:, [sensors.M_HEAVE, sensors.M_HEAVE_RATE]],
+                m[:, sensors.M_PA : sensors.M_PA + 3],
+                m[:, sensors.M_PB : sensors.M_PB + 3],
+                self.previous_action[rows],
+            ],
+            axis=1,
+        )
+        obs = (values - self.layout.center) / self.layout.scale
+        self.observation[rows] = np.clip(obs, -OBSERVATION_BOUND, OBSERVATION_BOUND)
+
+    def true_quantities(self) -> dict[str, np.ndarray]:
+        """True (noise-free) values of every row, the ones ``info`` reports."""
+        state = self.batch.state
+        z, _ = self.heave()
+        local = tool_point(self.batch.plant, state)
+        global_point = local + np.stack([np.zeros_like(z), z], axis=1)
+        ref_global, _ = reference_at(self.scenario.reference, self.batch.time)
+        error = np.linalg.norm(global_point - ref_global, axis=1)
+        return {
+            "time": self.batch.time.copy(),
+            "tool_point": global_point,
+            "tool_point_ref": ref_global,
+            "tool_point_error": error,
+            "pendulum_angle": state[:, 3].copy(),
+            "pendulum_rate": state[:, S_QD + 3].copy(),
+            "platform_heave": z,
+            "q": state[:, 0:4].copy(),
+            "qd": state[:, S_QD : S_QD + 4].copy(),
+            "pressures": np.concatenate([state[:, S_PA : S_PA + 3], state[:, S_PB : S_PB + 3]], 1),
+            "valve": state[:, S_U : S_U + 3].copy(),
+        }
+
+    def _reward_terms(self, truth: dict[str, np.ndarray], action: np.ndarray) -> dict[str, Any]:
+        w = self.reward_weights
+        dim = self.action_dim
+        return {
+            "alive": np.full(self.n, w.alive),
+            "tracking": -w.tracking * (truth["tool_point_error"] / w.tracking_scale) ** 2,
+            "pendulum_angle": -w.angle * (truth["pendulum_angle"] / w.angle_scale) ** 2,
+            "pendulum_rate": -w.rate * (truth["pendulum_rate"] / w.rate_scale) ** 2,
+            "action": -w.action * np.sum(action**2, axis=1) / dim,
+            "action_rate": -w.action_rate
+            * np.sum((action - self.previous_action) ** 2, axis=1)
+            / dim,
+        }
+
+    def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The ``info`` quantities of ``rows`` right after a reset (zero reward and cost)."""
+        truth = {key: value[rows] for key, value in self.true_quantities().items()}
+        zeros = np.zeros(len(rows))
+        return {
+            "reward_terms": {
+                name: zeros.copy()
+                for name in (
+                    "alive",
+                    "tracking",
+                    "pendulum_angle",
+                    "pendulum_rate",
+                    "action",
+                    "action_rate",
+                )
+            },
+            "cost": zeros.copy(),
+            "cost_terms": {
+                name: zeros.copy()
+                for name in ("joint_stop", "pressure_relief", "valve_saturation", "pendulum_angle")
+            },
+            "action_clipped": np.zeros(len(rows), dtype=bool),
+            "supply_energy": zeros.copy(),
+            **truth,
+        }
+
+    def describe(self) -> dict[str, Any]:
+        """Settings of this task (for metadata files)."""
+        return {
+            "scenario": self.scenario.name,
+            "model": self.model,
+            "action_mode": self.action_mode,
+            "control_hz": self.control_hz,
+            "sensor_noise": self.sensor_noise,
+            "randomize": self.randomize,
+            "reward_weights": asdict(self.reward_weights),
+        }

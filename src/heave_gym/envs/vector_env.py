@@ -1,0 +1,178 @@
+"""The vector environment: N rows of the same batched task and compiled kernel."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from heave_gym.envs.scenarios import Scenario
+from heave_gym.envs.task import OBSERVATION_BOUND, CraneTask, RandomizationRanges, RewardWeights
+
+__all__ = ["HeaveCraneVectorEnv"]
+
+
+class HeaveCraneVectorEnv(VectorEnv):
+    """``num_envs`` heave cranes advanced together by one call of the compiled kernel.
+
+    Same arguments as :class:`heave_gym.envs.HeaveCraneEnv` plus ``num_envs``. Autoreset is
+    Gymnasium's next-step mode: after a sub-environment ends, the next :meth:`step` resets it
+    (its action is ignored) and returns the first observation of the new episode with zero
+    reward. ``reset(seed=s)`` seeds sub-environment i with ``s + i``, so row i reproduces a
+    single :class:`HeaveCraneEnv` reset with seed ``s + i`` step for step.
+
+    ``infos`` holds the same keys as the single env's ``info``, each an array over the
+    sub-environments with a boolean ``"_key"`` mask, as Gymnasium's vector envs do.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": [],
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Path | Scenario = "A",
+        model: str = "hydraulic",
+        action_mode: str = "toolpoint_velocity",
+        control_hz: float = 50.0,
+        params: Mapping[str, Any] | str | Path | None = None,
+        sensor_noise: bool = True,
+        randomize: bool = False,
+        randomize_ranges: RandomizationRanges | None = None,
+        reward_weights: RewardWeights | Mapping[str, float] | None = None,
+        max_pendulum_angle: float = math.pi / 2,
+        max_tool_point_error: float = 0.5,
+        cost_pendulum_angle: float = math.radians(30.0),
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r}: expected a positive integer")
+        if render_mode is not None:
+            raise ValueError(
+                f"render_mode = {render_mode!r}: the vector env does not render; render a "
+                "single HeaveCraneEnv instead"
+            )
+        self.task = CraneTask(
+            num_envs,
+            scenario=scenario,
+            model=model,
+            action_mode=action_mode,
+            control_hz=control_hz,
+            params=params,
+            sensor_noise=sensor_noise,
+            randomize=randomize,
+            randomize_ranges=randomize_ranges,
+            reward_weights=reward_weights,
+            max_pendulum_angle=max_pendulum_angle,
+            max_tool_point_error=max_tool_point_error,
+            cost_pendulum_angle=cost_pendulum_angle,
+        )
+        if max_episode_steps is not None:
+            # make_vec passes the registered limit; the task's own limit is the duration
+            self.task.max_steps = min(self.task.max_steps, int(max_episode_steps))
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self.task.action_dim,), np.float32)
+        self.single_observation_space = spaces.Box(
+            -OBSERVATION_BOUND, OBSERVATION_BOUND, (self.task.obs_dim,), np.float32
+        )
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self._needs_reset = np.zeros(num_envs, dtype=bool)
+        self._np_random_seed: int | None = None
+        self.closed = False
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(
+                    f"seed of length {len(seeds)}: expected one seed per sub-environment "
+                    f"({self.num_envs})"
+                )
+        for row, row_seed in enumerate(seeds):
+            if row_seed is not None:
+                rng, _ = seeding.np_random(row_seed)
+            else:
+                rng = self.task.rngs[row]
+            self.task.reset_row(row, rng)
+        self._needs_reset[:] = False
+        rows = np.arange(self.num_envs)
+        return self.task.observation.copy(), _vector_info(self.task.reset_info(rows), rows)
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        restart = np.flatnonzero(self._needs_reset)
+        if restart.size:
+            # next-step autoreset: ignore these rows' actions
+            actions = np.array(actions, dtype=np.float64, copy=True)
+            if actions.shape == (self.num_envs, self.task.action_dim):
+                actions[restart] = 0.0
+        result = self.task.step(actions)
+        rewards = result["reward"].astype(np.float64)
+        terminated = result["terminated"].copy()
+        truncated = result["truncated"].copy()
+        if restart.size:
+            for row in restart:
+                self.task.reset_row(int(row), self.task.rngs[row])
+            reset_info = self.task.reset_info(restart)
+            _overwrite_rows(result, reset_info, restart)
+            rewards[restart] = 0.0
+            terminated[restart] = False
+            truncated[restart] = False
+        self._needs_reset = terminated | truncated
+        rows = np.arange(self.num_envs)
+        infos = _vector_info(result, rows)
+        infos["n_actions_clipped"] = self.task.clipped_actions.copy()
+        infos["_n_actions_clipped"] = np.ones(self.num_envs, dtype=bool)
+        return self.task.observation.copy(), rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.closed = True
+
+
+def _overwrite_rows(
+    result: dict[str, Any], replacement: Mapping[str, Any], rows: np.ndarray
+) -> None:
+    for key, value in replacement.items():
+        if isinstance(value, Mapping):
+            for name, part in value.items():
+                result[key][name][rows] = part
+        elif key in result:
+            result[key][rows] = value
+
+
+def _vector_info(result: Mapping[str, Any], rows: np.ndarray) -> dict[str, Any]:
+    """Gymnasium's vector ``infos``: every key an array with a ``"_key"`` mask."""
+    infos: dict[str, Any] = {}
+    mask = np.ones(len(rows), dtype=bool)
+    for key, value in result.items():
+        if key in ("reward", "terminated", "truncated"):
+            continue
+        if isinstance(value, Mapping):
+            infos[key] = {name: np.asarray(part).copy() for name, part in value.items()}
+            infos[key].update({f"_{name}": mask.copy() for name in value})
+        else:
+            infos[key] = np.asarray(value).copy()
+        infos[f"_{key}"] = mask.copy()
+    return infos

@@ -1,0 +1,153 @@
+"""The analytic controller's top layers: tool-point tracking and the pendulum LQR.
+
+These sit above the compiled servo layers (:mod:`heave_gym.model.servo`) and run at the control
+rate on measured quantities. The env's ``residual`` action mode adds an agent's action to the
+command of :class:`ToolPointLaw`, and :class:`heave_gym.controllers.AnalyticController` is built
+from the same object, so there is one implementation of each layer.
+
+Pendulum LQR (eq. 27–32). Linearised about q4 = 0, with state x = (q4, q̇4) and input the
+horizontal tool-point acceleration i = ẍ_P1,
+
+    ẋ = A x + B i,   A = [[0, 1], [−m_C g L_C / J_P, −b / J_P]],   B = [0, −m_C L_C / J_P]ᵀ,
+
+the gain K minimises J = ∫ (xᵀ Q x + R i²) dt, and i_ss = −K x is integrated into the
+horizontal velocity command: ẋ_cmd,1 += ∫ i_ss dt (eq. 32).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from heave_gym.params import AnalyticParams, RigParams
+
+__all__ = ["LQRDesign", "ToolPointLaw", "pendulum_lqr", "pendulum_state_space"]
+
+
+@dataclass(frozen=True)
+class LQRDesign:
+    """Result of :func:`pendulum_lqr`.
+
+    Attributes
+    ----------
+    K : (1, 2) ndarray
+        State feedback gain, i_ss = −K x, units (m/s² per rad, m/s² per rad/s).
+    S : (2, 2) ndarray
+        Solution of the algebraic Riccati equation.
+    E : (2,) ndarray
+        Closed-loop eigenvalues of A − B K (1/s).
+    A, B, Q, R : ndarray
+        The design's model and weights.
+    """
+
+    K: np.ndarray
+    S: np.ndarray
+    E: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+
+
+def pendulum_state_space(rig: RigParams) -> tuple[np.ndarray, np.ndarray]:
+    """A (2×2) and B (2×1) of the linearised pendulum, eq. 29–30."""
+    pend = rig.pendulum
+    jp = pend.hinge_inertia
+    A = np.array([[0.0, 1.0], [-pend.mass * rig.gravity * pend.length / jp, -pend.damping / jp]])
+    B = np.array([[0.0], [-pend.mass * pend.length / jp]])
+    return A, B
+
+
+def pendulum_lqr(rig: RigParams, analytic: AnalyticParams) -> LQRDesign:
+    """LQR gain for the pendulum with Bryson's-rule weights.
+
+    Q = diag(1/q4_max², 1/q̇4_max²), R = 1/a_max², from ``analytic.lqr``; K from
+    :func:`control.lqr`.
+    """
+    A, B = pendulum_state_space(rig)
+    weights = analytic.lqr
+    Q = np.diag([1.0 / weights.angle_max**2, 1.0 / weights.rate_max**2])
+    R = np.array([[1.0 / weights.accel_max**2]])
+    K, S, E = control.lqr(A, B, Q, R)
+    return LQRDesign(
+        K=np.asarray(K, dtype=np.float64),
+        S=np.asarray(S, dtype=np.float64),
+        E=np.asarray(E),
+        A=A,
+        B=B,
+        Q=Q,
+        R=R,
+    )
+
+
+class ToolPointLaw:
+    """Batched tool-point velocity command of the analytic controller (frame L, m/s).
+
+        ẋ_cmd = ẋ_ref + K_p (x_ref − x) + K_d (ẋ_ref − ẋ) + [∫ i_ss dt, 0]
+
+    with i_ss = −K (q4, q̇4) the pendulum LQR (switched off by ``compensation=False``). The
+    integral is held within ±``velocity_limit`` (anti-windup). One row per rig.
+
+    Parameters
+    ----------
+    rig
+        Nominal parameters (the controller never sees a randomised plant).
+    analytic
+        Gains and weights (``configs/controllers/analytic.yaml``).
+    control_period
+        Step of the integral (s).
+    n
+        Number of rows.
+    compensation
+        Whether the LQR pendulum damping is on.
+    """
+
+    def __init__(
+        self,
+        rig: RigParams,
+        analytic: AnalyticParams,
+        control_period: float,
+        n: int = 1,
+        compensation: bool = True,
+    ) -> None:
+        if control_period <= 0:
+            raise ValueError(f"control_period = {control_period}: expected a positive time (s)")
+        self.design = pendulum_lqr(rig, analytic)
+        self.kp = analytic.tracking.kp
+        self.kd = analytic.tracking.kd
+        self.velocity_limit = analytic.lqr.velocity_limit
+        self.control_period = control_period
+        self.compensation = compensation
+        self.lqr_velocity = np.zeros(n)
+
+    def reset(self, rows: np.ndarray | slice | None = None) -> None:
+        """Zero the LQR integral of ``rows`` (all when None)."""
+        self.lqr_velocity[slice(None) if rows is None else rows] = 0.0
+
+    def __call__(
+        self,
+        x: np.ndarray,
+        xd: np.ndarray,
+        x_ref: np.ndarray,
+        xd_ref: np.ndarray,
+        q4: np.ndarray,
+        q4d: np.ndarray,
+    ) -> np.ndarray:
+        """Command (N, 2) from positions and velocities (N, 2) and pendulum angle/rate (N,).
+
+        Advances the LQR integral by one control period.
+        """
+        command = xd_ref + self.kp * (x_ref - x) + self.kd * (xd_ref - xd)
+        if self.compensation:
+            k = self.design.K[0]
+            accel = -(k[0] * q4 + k[1] * q4d)
+            self.lqr_velocity = np.clip(
+                self.lqr_velocity + accel * self.control_period,
+                -self.velocity_limit,
+                self.velocity_limit,
+            )
+            command = command.copy()
+            command[:, 0] += self.lqr_velocity
+        return command

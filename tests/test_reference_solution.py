@@ -1,0 +1,120 @@
+"""The fixed-step RK4 kernel against a tight-tolerance ``solve_ivp(method="Radau")`` reference.
+
+Open-loop excitation in valve mode (sums of sines at 0.1–1 Hz, held over each 20 ms control
+period) from a mid-workspace pose with the pendulum released from 0.3 rad, on a still and on a
+sine-heaving platform (0.15 m, 0.2 Hz), for each model tier. Bounds (at every control step):
+tool point within 0.1 mm, q4 within 0.01°, chamber pressures within 0.5 % of supply.
+
+The reference integrates the same rate function (:func:`heave_gym.model.kernel.rates`) with
+Radau at rtol 1e-10 (absolute tolerances per state, :func:`_reference.reference_atol`); a run at
+ten times tighter tolerances agrees to ~1e-8 mm and ~1e-9°, so its error is negligible here.
+Helpers live in ``tests/_reference.py``. The 10 s comparisons are ``expensive``; a 1.5 s variant
+of the same experiment runs by default.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+from _reference import (
+    CONTROL_PERIOD,
+    Excitation,
+    ReferenceRun,
+    compare,
+    envelope,
+    kernel_run,
+    reference_run,
+)
+from heave_gym.model import kernel
+from heave_gym.model.layout import S_QD, S_U, pack_params
+from heave_gym.params import load_rig
+
+# Candidate physics rates (Hz). 500 Hz is the lowest that passes the 10 s bounds, with a
+# margin of about 100x on the nominal rig; the errors fall as rate⁻⁴ up to 2 kHz. Each rate
+# reuses the same (cached) reference, and a kernel run costs milliseconds.
+PHYSICS_RATES = (500.0, 1000.0, 2000.0)
+
+TOOL_POINT_TOL = 1e-4  # m
+Q4_TOL = math.radians(0.01)  # rad
+PRESSURE_TOL = 0.005  # fraction of supply pressure
+
+SHORT_STEPS = 75  # 1.5 s
+LONG_STEPS = 500  # 10 s
+
+RIG = load_rig()
+P = pack_params(RIG)
+CASES = {
+    "still": Excitation(),
+    "heave": Excitation(heave_amplitude=0.15, heave_frequency=0.2),
+}
+TIERS = ("hydraulic", "kinematic")
+
+
+@functools.cache
+def _reference(tier: str, case: str, n_steps: int) -> ReferenceRun:
+    """The Radau reference, computed once per session and shared by the tests below."""
+    return reference_run(P, tier, CASES[case], n_steps)
+
+
+def _check_reference_is_smooth(tier: str, case: str, run: ReferenceRun) -> None:
+    """The reference must stay clear of every clamp the kernel applies (end stops, joint limits,
+    relief/tank pressure, spool stroke), where a smooth reference would legitimately differ,
+    and the excitation must actually move the crane and swing the payload."""
+    env = envelope(P, tier, run, CASES[case])
+    assert env.stroke_margin > 5e-3, f"{tier}/{case}: a cylinder comes within 5 mm of a stop: {env}"
+    assert env.joint_margin > 0.05, f"{tier}/{case}: a joint comes near its limit: {env}"
+    assert env.tank_margin > 2e5, f"{tier}/{case}: a chamber comes near tank pressure: {env}"
+    assert env.relief_margin > 5e5, f"{tier}/{case}: a chamber comes near its upper bound: {env}"
+    assert env.spool_margin > 0.1, f"{tier}/{case}: a spool comes near its stroke: {env}"
+    x = run.states_all
+    assert np.all(np.ptp(x[:, 0:3], axis=0) > 0.01), "the excitation barely moves the joints"
+    assert np.max(np.abs(x[:, S_QD : S_QD + 3])) > 0.05, "the joints barely move"
+    assert np.ptp(x[:, 3]) > 0.3, "the pendulum does not swing"
+    assert np.max(np.abs(x[:, S_U : S_U + 3])) > 0.2, "the spools barely open"
+
+
+def _check_kernel(tier: str, case: str, n_steps: int, physics_rate: float) -> None:
+    """Kernel vs reference at every control step, within the issue's bounds."""
+    ref = _reference(tier, case, n_steps)
+    _check_reference_is_smooth(tier, case, ref)
+    run = kernel_run(RIG, tier, physics_rate, CASES[case], n_steps)
+    # the kernel itself reports no end-stop contact, relief or saturated command
+    assert not run.diag[:, [kernel.D_STOP, kernel.D_RELIEF, kernel.D_SATURATION]].any()
+    err = compare(P, tier, run.states, ref.states, CASES[case])
+    where = f"{tier}/{case}, {n_steps * CONTROL_PERIOD:.1f} s at {physics_rate:.0f} Hz: "
+    assert err.tool_point <= TOOL_POINT_TOL, where + err.summary()
+    assert err.q4 <= Q4_TOL, where + err.summary()
+    assert err.pressure <= PRESSURE_TOL * err.supply, where + err.summary()
+
+
+@pytest.mark.parametrize("rate", PHYSICS_RATES, ids=lambda r: f"{r:.0f}Hz")
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("tier", TIERS)
+def test_kernel_matches_radau_short(tier: str, case: str, rate: float) -> None:
+    """1.5 s of the open-loop experiment: the default suite's check of the kernel."""
+    _check_kernel(tier, case, SHORT_STEPS, rate)
+
+
+@pytest.mark.expensive
+@pytest.mark.parametrize("rate", PHYSICS_RATES, ids=lambda r: f"{r:.0f}Hz")
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("tier", TIERS)
+def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
+    """The issue's requirement: 10 s of open-loop excitation per tier, still and heaving."""
+    _check_kernel(tier, case, LONG_STEPS, rate)
+
+
+def test_excitation_is_held_per_control_period() -> None:
+    """The reference holds the same command the kernel is given: one sample per period."""
+    ex = CASES["heave"]
+    u = ex.command(3 * CONTROL_PERIOD)
+    assert u.shape == (3,)
+    assert np.all(np.abs(u) < 0.5)
+    # z̈ is the second derivative of z = a sin(ω t)
+    t, h = 1.234, 1e-4
+    z = [ex.heave_amplitude * math.sin(ex.heave_omega * s) for s in (t - h, t, t + h)]
+    assert ex.zdd(t) == pytest.approx((z[0] - 2 * z[1] + z[2]) / h**2, rel=1e-5)

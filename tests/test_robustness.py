@@ -1,0 +1,157 @@
+"""Robustness of the batched kernel under random valve commands (hypothesis).
+
+Each example runs a :class:`CraneBatch` of eight rigs for 60 s (3000 control steps of 20 ms)
+from random poses within the joint limits, the pendulum released from up to ±1 rad, with random
+piecewise-constant spool commands (some beyond ±1, to exercise the clipping), a random payload
+mass and a random sine heave. Driving into the end stops is allowed: the point is that nothing
+blows up. Checked: every state finite; chamber pressures within [p_T, p_relief] (the kernel
+clamps them exactly); spools within [−1, 1]; end-stop overrun bounded (no tunnelling through a
+stop); in the kinematic tier the joints within their limits and the quasi-static pressures
+within [p_T, p_S].
+
+Measured: ≈ 1.3 s per hydraulic example and ≈ 0.9 s per kinematic one (8 rigs × 60 s).
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from heave_gym.model import kernel
+from heave_gym.model.hydraulics import cylinder_geometry
+from heave_gym.model.layout import (
+    C_AA,
+    C_STROKE,
+    P_ES_K,
+    P_PRELIEF,
+    P_PS,
+    P_PT,
+    P_QHI,
+    P_QLO,
+    S_PA,
+    S_PB,
+    S_Q,
+    S_U,
+    cylinder_index,
+)
+from heave_gym.model.simulator import CraneBatch
+from heave_gym.params import RigParams, load_rig
+
+N_RIGS = 8
+N_STEPS = 3000  # 60 s at the default 20 ms control period
+NOMINAL = load_rig()
+LIMITS = NOMINAL.joint_limits.as_list()
+
+
+@st.composite
+def experiments(draw: st.DrawFn) -> dict[str, object]:
+    """Start poses, payload masses, heave and a seed for the command sequences of N_RIGS rigs."""
+    poses = [
+        [draw(st.floats(lo, hi)) for lo, hi in LIMITS] + [draw(st.floats(-1.0, 1.0))]
+        for _ in range(N_RIGS)
+    ]
+    return {
+        "poses": poses,
+        "payload": draw(st.lists(st.floats(0.5, 5.0), min_size=N_RIGS, max_size=N_RIGS)),
+        "heave": (draw(st.floats(0.0, 0.3)), draw(st.floats(4.0, 15.0))),  # m, period s
+        "seed": draw(st.integers(0, 2**32 - 1)),
+        "longest_hold": draw(st.integers(1, 150)),  # control steps per command segment
+        "bang_bang": draw(st.booleans()),
+    }
+
+
+def build(tier: str, experiment: dict[str, object]) -> CraneBatch:
+    payloads = experiment["payload"]
+    assert isinstance(payloads, list)
+    rigs: list[RigParams] = [load_rig({"pendulum": {"mass": m}}) for m in payloads]
+    batch = CraneBatch(rigs, tier=tier)
+    amplitude, period = experiment["heave"]  # type: ignore[misc]
+    heave = types.SimpleNamespace(
+        amplitude=np.array([amplitude]),
+        omega=np.array([2.0 * math.pi / period]),
+        phase=np.array([0.0]),
+    )
+    poses = experiment["poses"]
+    assert isinstance(poses, list)
+    for row, pose in enumerate(poses):
+        batch.set_heave(row, heave)
+        batch.reset_row(row, pose)
+    return batch
+
+
+def run(batch: CraneBatch, experiment: dict[str, object]) -> tuple[np.ndarray, np.ndarray]:
+    """Drive every rig with its own random piecewise-constant command for N_STEPS steps;
+    return the column-wise minimum and maximum of the state over the run, (N, 20) each."""
+    rng = np.random.default_rng(experiment["seed"])  # type: ignore[arg-type]
+    longest = int(experiment["longest_hold"])  # type: ignore[call-overload]
+    command = np.zeros((batch.n, 3))
+    next_change = np.zeros(batch.n, dtype=int)
+    low = batch.state.copy()
+    high = batch.state.copy()
+    for k in range(N_STEPS):
+        change = next_change <= k
+        if change.any():
+            if experiment["bang_bang"]:
+                command[change] = rng.choice([-1.0, 0.0, 1.0], size=(change.sum(), 3))
+            else:
+                command[change] = rng.uniform(-1.2, 1.2, size=(change.sum(), 3))
+            next_change[change] = k + rng.integers(1, longest + 1, size=change.sum())
+        diag = batch.step(command)  # raises NonFiniteStateError on a non-finite state
+        assert not diag[:, kernel.D_NONFINITE].any()
+        np.minimum(low, batch.state, out=low)
+        np.maximum(high, batch.state, out=high)
+    return low, high
+
+
+def check_common(batch: CraneBatch, low: np.ndarray, high: np.ndarray) -> None:
+    assert np.isfinite(low).all() and np.isfinite(high).all()
+    assert np.isfinite(batch.state).all()
+    assert low[:, S_U : S_U + 3].min() >= -1.0
+    assert high[:, S_U : S_U + 3].max() <= 1.0
+
+
+ROBUST = settings(
+    max_examples=6,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+
+@ROBUST
+@given(experiment=experiments())
+def test_random_valve_commands_hydraulic_tier(experiment: dict[str, object]) -> None:
+    batch = build("hydraulic", experiment)
+    low, high = run(batch, experiment)
+    check_common(batch, low, high)
+    p = batch.plant
+    pressures_low = low[:, S_PA : S_PB + 3]
+    pressures_high = high[:, S_PA : S_PB + 3]
+    assert (pressures_low >= p[:, P_PT, None]).all()
+    assert (pressures_high <= p[:, P_PRELIEF, None]).all()
+    # end stops hold: overrun below twice the static deflection under the relief force
+    for row in range(batch.n):
+        for j in range(3):
+            stroke = p[row, cylinder_index(j, C_STROKE)]
+            bound = 2.0 * p[row, P_PRELIEF] * p[row, cylinder_index(j, C_AA)] / p[row, P_ES_K]
+            x_low, _ = cylinder_geometry(p[row], j, float(low[row, S_Q + j]))
+            x_high, _ = cylinder_geometry(p[row], j, float(high[row, S_Q + j]))
+            assert -bound <= x_low and x_high <= stroke + bound, (row, j, x_low, x_high)
+
+
+@ROBUST
+@given(experiment=experiments())
+def test_random_valve_commands_kinematic_tier(experiment: dict[str, object]) -> None:
+    batch = build("kinematic", experiment)
+    low, high = run(batch, experiment)
+    check_common(batch, low, high)
+    p = batch.plant
+    # hard joint limits in this tier
+    assert (low[:, S_Q : S_Q + 3] >= p[:, P_QLO : P_QLO + 3]).all()
+    assert (high[:, S_Q : S_Q + 3] <= p[:, P_QHI : P_QHI + 3]).all()
+    # quasi-static pressures stay in the valve's range
+    assert (low[:, S_PA : S_PB + 3] >= p[:, P_PT, None]).all()
+    assert (high[:, S_PA : S_PB + 3] <= p[:, P_PS, None]).all()
