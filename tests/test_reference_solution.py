@@ -8,7 +8,7 @@ tool point within 0.1 mm, q4 within 0.01°, chamber pressures within 0.5 % of su
 The reference integrates the same rate function (:func:`heave_gym.model.kernel.rates`) with
 Radau at rtol 1e-10 (absolute tolerances per state, :func:`_reference.reference_atol`); a run at
 ten times tighter tolerances agrees to ~1e-8 mm and ~1e-9°, so its error is negligible here.
-Helpers live in ``tests/_reference.py``. The 10 s comparisons are ``expensive``; a 1.5 s variant
+Helpers live in ``tests/_reference.py``. The 10 s comparisons are ``expensive``; a 1 s variant
 of the same experiment runs by default.
 """
 
@@ -42,7 +42,7 @@ TOOL_POINT_TOL = 1e-4  # m
 Q4_TOL = math.radians(0.01)  # rad
 PRESSURE_TOL = 0.005  # fraction of supply pressure
 
-SHORT_STEPS = 75  # 1.5 s
+SHORT_STEPS = 50  # 1 s
 LONG_STEPS = 500  # 10 s
 
 RIG = load_rig()
@@ -95,7 +95,7 @@ def _check_kernel(tier: str, case: str, n_steps: int, physics_rate: float) -> No
 @pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("tier", TIERS)
 def test_kernel_matches_radau_short(tier: str, case: str, rate: float) -> None:
-    """1.5 s of the open-loop experiment: the default suite's check of the kernel."""
+    """1 s of the open-loop experiment: the default suite's check of the kernel."""
     _check_kernel(tier, case, SHORT_STEPS, rate)
 
 

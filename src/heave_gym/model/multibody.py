@@ -59,13 +59,23 @@ def _add_body(
     g_eff: float,
 ) -> None:
     """Accumulate one body's translational part: J columns (jkx, jky), J̇q̇ = (ax, ay)."""
-    jx = (j0x, j1x, j2x, j3x)
-    jy = (j0y, j1y, j2y, j3y)
-    for r in range(4):
-        for c in range(r, 4):
-            M[r, c] += mass * (jx[r] * jx[c] + jy[r] * jy[c])
-        # velocity-product and gravity terms (gravity acts along −y of frame L)
-        bias[r] += mass * (jx[r] * ax + jy[r] * (ay + g_eff))
+    # written out: indexing a tuple with a loop variable defeats numba's unrolling
+    M[0, 0] += mass * (j0x * j0x + j0y * j0y)
+    M[0, 1] += mass * (j0x * j1x + j0y * j1y)
+    M[0, 2] += mass * (j0x * j2x + j0y * j2y)
+    M[0, 3] += mass * (j0x * j3x + j0y * j3y)
+    M[1, 1] += mass * (j1x * j1x + j1y * j1y)
+    M[1, 2] += mass * (j1x * j2x + j1y * j2y)
+    M[1, 3] += mass * (j1x * j3x + j1y * j3y)
+    M[2, 2] += mass * (j2x * j2x + j2y * j2y)
+    M[2, 3] += mass * (j2x * j3x + j2y * j3y)
+    M[3, 3] += mass * (j3x * j3x + j3y * j3y)
+    # velocity-product and gravity terms (gravity acts along −y of frame L)
+    fy = ay + g_eff
+    bias[0] += mass * (j0x * ax + j0y * fy)
+    bias[1] += mass * (j1x * ax + j1y * fy)
+    bias[2] += mass * (j2x * ax + j2y * fy)
+    bias[3] += mass * (j3x * ax + j3y * fy)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -166,7 +176,7 @@ def mass_matrix_and_bias_trig(
             M[r, c] = M[c, r]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def solve_spd4(M: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
     """Solve M out = rhs for a symmetric positive definite 4×4 M by Cholesky (no allocation)."""
     l00 = math.sqrt(M[0, 0])
