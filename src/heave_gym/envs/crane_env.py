@@ -202,15 +202,14 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         self.task.reset_row(0, self.np_random)
         self._trace = []
-        info = _row_info(self.task.reset_info(np.array([0])), 0)
+        info = self.task.row_info(0)
         if self.render_mode == "human":
             self.render()
         return self.task.observation[0].copy(), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         result = self.task.step(action)
-        info = _row_info(result, 0)
-        info["n_actions_clipped"] = int(self.task.clipped_actions[0])
+        info = self.task.row_info(0, result)
         if self.render_mode == "human":
             self.render()
         return (
@@ -232,14 +231,14 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
 
         if self._renderer is None:
             self._renderer = CraneRenderer(self.task.rig, self.render_mode, self.metadata)
-        truth = self.task.true_quantities()
-        self._trace.append(tuple(truth["tool_point"][0]))
+        info = self.task.row_info(0)
+        self._trace.append((float(info["tool_point"][0]), float(info["tool_point"][1])))
         return self._renderer.draw(
-            q=truth["q"][0],
-            heave=float(truth["platform_heave"][0]),
-            target=truth["tool_point_ref"][0],
+            q=info["q"],
+            heave=info["platform_heave"],
+            target=info["tool_point_ref"],
             trace=self._trace,
-            time=float(truth["time"][0]),
+            time=info["time"],
         )
 
     def close(self) -> None:
@@ -247,19 +246,3 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
             self._renderer.close()
             self._renderer = None
         self._closed = True
-
-
-def _row_info(result: Mapping[str, Any], row: int) -> dict[str, Any]:
-    """One row of a batched result as a plain ``info`` dict (floats and small arrays)."""
-    info: dict[str, Any] = {}
-    for key, value in result.items():
-        if key in ("reward", "terminated", "truncated"):
-            continue
-        if isinstance(value, Mapping):
-            info[key] = {name: float(part[row]) for name, part in value.items()}
-        elif np.ndim(value) == 1:
-            item = value[row]
-            info[key] = bool(item) if isinstance(item, (bool, np.bool_)) else float(item)
-        else:
-            info[key] = np.array(value[row])
-    return info

@@ -14,10 +14,12 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from heave_gym.envs._compiled import REF_HOLD, REF_LINE
+from heave_gym.envs._compiled import reference as compiled_reference
 from heave_gym.model import platform
 from heave_gym.params import config_dir, load_yaml
 
-__all__ = ["SCENARIO_NAMES", "Scenario", "load_scenario", "reference_at"]
+__all__ = ["SCENARIO_NAMES", "Scenario", "load_scenario", "reference_at", "reference_vector"]
 
 SCENARIO_NAMES = ("A", "B", "C", "SeaState")
 
@@ -136,24 +138,21 @@ def load_scenario(name_or_path: str | Path, overrides: Mapping[str, Any] | None 
         raise ValueError(f"scenario {str(path)!r} is invalid: {details}") from None
 
 
-def _minimum_jerk(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and ds/dτ on τ ∈ [0, 1] (clamped outside)."""
-    tau = np.clip(tau, 0.0, 1.0)
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    return s, ds
+def reference_vector(reference: Reference) -> np.ndarray:
+    """The packed reference (kind, x0, y0, x1, y1, hold_before, move_duration) the compiled
+    task reads."""
+    end = reference.end if reference.end is not None else reference.start
+    kind = REF_LINE if reference.kind == "line" else REF_HOLD
+    return np.array(
+        [kind, *reference.start, *end, reference.hold_before, reference.move_duration],
+        dtype=np.float64,
+    )
 
 
 def reference_at(reference: Reference, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """Global reference position (…, 2) (m) and velocity (…, 2) (m/s) at times ``t`` (s)."""
-    t = np.asarray(t, dtype=np.float64)
-    start = np.asarray(reference.start, dtype=np.float64)
-    if reference.kind == "hold":
-        position = np.broadcast_to(start, (*t.shape, 2)).copy()
-        return position, np.zeros_like(position)
-    end = np.asarray(reference.end, dtype=np.float64)
-    tau = (t - reference.hold_before) / reference.move_duration
-    s, ds = _minimum_jerk(tau)
-    position = start + s[..., None] * (end - start)
-    velocity = (ds / reference.move_duration)[..., None] * (end - start)
-    return position, velocity
+    times = np.asarray(t, dtype=np.float64)
+    packed = reference_vector(reference)
+    values = np.array([compiled_reference(packed, float(time)) for time in times.ravel()])
+    values = values.reshape(*times.shape, 4)
+    return values[..., :2], values[..., 2:]

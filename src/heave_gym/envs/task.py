@@ -16,7 +16,24 @@ from typing import Any
 
 import numpy as np
 
-from heave_gym.envs.scenarios import Scenario, load_scenario, reference_at
+from heave_gym.envs._compiled import (
+    COST_TERMS,
+    N_TRUTH,
+    REWARD_TERMS,
+    T_ERROR,
+    T_HEAVE,
+    T_PRESSURE,
+    T_Q,
+    T_Q4,
+    T_Q4D,
+    T_QD,
+    T_REF,
+    T_TIME,
+    T_TOOL,
+    T_VALVE,
+    post_step,
+)
+from heave_gym.envs.scenarios import Scenario, load_scenario, reference_vector
 from heave_gym.model import kernel, sensors
 from heave_gym.model.control_laws import ToolPointLaw
 from heave_gym.model.kinematics import jacobian
@@ -28,13 +45,9 @@ from heave_gym.model.layout import (
     P_BETA,
     P_LC,
     P_MC,
-    S_PA,
-    S_PB,
-    S_QD,
-    S_U,
     cylinder_index,
 )
-from heave_gym.model.simulator import CraneBatch, tool_point
+from heave_gym.model.simulator import CraneBatch
 from heave_gym.params import (
     AnalyticParams,
     RigParams,
@@ -271,6 +284,26 @@ class CraneTask:
         self.measurement = np.zeros((n, sensors.N_MEAS))
         self.observation = np.zeros((n, self.obs_dim), dtype=np.float32)
         self.clipped_actions = np.zeros(n, dtype=np.int64)
+        self.truth = np.zeros((n, N_TRUTH))
+        self.terms = np.zeros((n, len(REWARD_TERMS)))
+        self.costs = np.zeros((n, len(COST_TERMS)))
+        self._all_rows = np.arange(n)
+        self._zero_diag = np.zeros((n, kernel.N_DIAG))
+        w = self.reward_weights
+        self._weights = np.array(
+            [
+                w.alive,
+                w.tracking,
+                w.angle,
+                w.rate,
+                w.action,
+                w.action_rate,
+                w.tracking_scale,
+                w.angle_scale,
+                w.rate_scale,
+            ]
+        )
+        self._reference_vector = reference_vector(self.scenario.reference)
 
     # --- reset ----------------------------------------------------------------------------
     def reset_row(self, row: int, rng: np.random.Generator) -> None:
@@ -291,9 +324,10 @@ class CraneTask:
         self.clipped_actions[row] = 0
         if self.residual_law is not None:
             self.residual_law.reset(np.array([row]))
-        rows = np.array([row])
-        self._measure(rows)
-        self._observe(rows)
+        self.previous_action[row] = 0.0
+        self._post_step(np.array([row]), self.previous_action, self._zero_diag)
+        self.terms[row] = 0.0
+        self.costs[row] = 0.0
 
     def _randomized_plant(self, rng: np.random.Generator) -> np.ndarray:
         ranges = self.randomize_ranges
@@ -368,161 +402,143 @@ class CraneTask:
             values[:, ix("q4_rate")],
         )
 
-    def step(self, action: object) -> dict[str, np.ndarray]:
+    def step(self, action: object) -> dict[str, Any]:
         """Advance all rows one control period; return per-row step results (arrays)."""
         clipped, was_clipped = self.validate_action(action)
         command = self.physical_command(clipped)
-        diag = self.batch.step(command, self.kernel_mode).copy()
+        diag = self.batch.step(command, self.kernel_mode)
         self.steps += 1
         self.clipped_actions += was_clipped
-        rows = np.arange(self.n)
-        self._measure(rows)
-        truth = self.true_quantities()
-        terms = self._reward_terms(truth, clipped)
+        self._post_step(self._all_rows, clipped, diag)
         self.previous_action[:] = clipped
-        self._observe(rows)
-        reward = sum(terms.values())
-        cost_terms = {
-            "joint_stop": (diag[:, kernel.D_STOP] > 0).astype(np.float64),
-            "pressure_relief": (diag[:, kernel.D_RELIEF] > 0).astype(np.float64),
-            "valve_saturation": (diag[:, kernel.D_SATURATION] > 0).astype(np.float64),
-            "pendulum_angle": (np.abs(truth["pendulum_angle"]) > self.cost_pendulum_angle).astype(
-                np.float64
-            ),
-        }
-        terminated = (np.abs(truth["pendulum_angle"]) > self.max_pendulum_angle) | (
-            truth["tool_point_error"] > self.max_tool_point_error
+        truth = self.truth
+        angle = np.abs(truth[:, T_Q4])
+        terminated = (angle > self.max_pendulum_angle) | (
+            truth[:, T_ERROR] > self.max_tool_point_error
         )
-        truncated = self.steps >= self.max_steps
+        truncated = (self.steps >= self.max_steps) & ~terminated
         return {
-            "reward": reward,
+            "reward": self.terms.sum(axis=1),
             "terminated": terminated,
-            "truncated": truncated & ~terminated,
-            "reward_terms": terms,
-            "cost": sum(cost_terms.values()),
-            "cost_terms": cost_terms,
+            "truncated": truncated,
+            "cost": self.costs.sum(axis=1),
             "action_clipped": was_clipped,
-            "supply_energy": diag[:, kernel.D_SUPPLY_ENERGY],
-            **truth,
+            "supply_energy": diag[:, kernel.D_SUPPLY_ENERGY].copy(),
         }
 
-    # --- measurements, observations, truth ---------------------------------------------------
-    def heave(self) -> tuple[np.ndarray, np.ndarray]:
-        """True platform heave z (m) and rate ż (m/s) of every row at its current time."""
+    def _post_step(self, rows: np.ndarray, action: np.ndarray, diag: np.ndarray) -> None:
         b = self.batch
-        phase = b.heave_omega * b.time[:, None] + b.heave_phase
-        z = np.sum(b.heave_amp * np.sin(phase), axis=1)
-        zd = np.sum(b.heave_amp * b.heave_omega * np.cos(phase), axis=1)
-        return z, zd
-
-    def _measure(self, rows: np.ndarray) -> None:
-        z, zd = self.heave()
-        heave = np.stack([z[rows], zd[rows]], axis=1)
-        out = np.empty((len(rows), sensors.N_MEAS))
-        sensors.measure_batch(
-            self.batch.state[rows],
-            heave,
-            self.keys[rows],
-            self.steps[rows],
-            self.imu_bias[rows],
+        post_step(
+            b.state,
+            b.plant,
+            self.nominal_plant,
+            b.heave_amp,
+            b.heave_omega,
+            b.heave_phase,
+            b.time,
+            self.keys,
+            self.steps,
+            self.imu_bias,
             self.sensor_vec,
             self.sensor_noise,
-            out,
+            self._reference_vector,
+            self.layout.center,
+            self.layout.scale,
+            OBSERVATION_BOUND,
+            action,
+            self.previous_action,
+            self._weights,
+            diag,
+            self.cost_pendulum_angle,
+            rows,
+            self.measurement,
+            self.observation,
+            self.truth,
+            self.terms,
+            self.costs,
         )
-        self.measurement[rows] = out
 
-    def _observe(self, rows: np.ndarray) -> None:
-        m = self.measurement[rows]
-        time = self.batch.time[rows]
-        ref_global, ref_rate_global = reference_at(self.scenario.reference, time)
-        heave = m[:, sensors.M_HEAVE]
-        heave_rate = m[:, sensors.M_HEAVE_RATE]
-        # the local reference is the global one minus the heave the MRU measures (paper §4.3)
-        ref_local = ref_global - np.stack([np.zeros_like(heave), heave], axis=1)
-        ref_rate_local = ref_rate_global - np.stack([np.zeros_like(heave_rate), heave_rate], axis=1)
-        joints = np.zeros((len(rows), 20))
-        joints[:, 0:3] = m[:, sensors.M_Q : sensors.M_Q + 3]
-        point = tool_point(self.nominal_plant, joints)
-        values = np.concatenate(
-            [
-                m[:, sensors.M_Q : sensors.M_Q + 3],
-                m[:, sensors.M_QD : sensors.M_QD + 3],
-                m[:, [sensors.M_Q4, sensors.M_Q4D]],
-                point,
-                ref_local,
-                ref_rate_local,
-                ref_local - point,
-                m[:, [sensors.M_HEAVE, sensors.M_HEAVE_RATE]],
-                m[:, sensors.M_PA : sensors.M_PA + 3],
-                m[:, sensors.M_PB : sensors.M_PB + 3],
-                self.previous_action[rows],
-            ],
-            axis=1,
-        )
-        obs = (values - self.layout.center) / self.layout.scale
-        self.observation[rows] = np.clip(obs, -OBSERVATION_BOUND, OBSERVATION_BOUND)
-
+    # --- measurements, observations, truth ---------------------------------------------------
     def true_quantities(self) -> dict[str, np.ndarray]:
-        """True (noise-free) values of every row, the ones ``info`` reports."""
-        state = self.batch.state
-        z, _ = self.heave()
-        local = tool_point(self.batch.plant, state)
-        global_point = local + np.stack([np.zeros_like(z), z], axis=1)
-        ref_global, _ = reference_at(self.scenario.reference, self.batch.time)
-        error = np.linalg.norm(global_point - ref_global, axis=1)
+        """True (noise-free) values of every row after the last reset or step (copies)."""
+        tr = self.truth
         return {
-            "time": self.batch.time.copy(),
-            "tool_point": global_point,
-            "tool_point_ref": ref_global,
-            "tool_point_error": error,
-            "pendulum_angle": state[:, 3].copy(),
-            "pendulum_rate": state[:, S_QD + 3].copy(),
-            "platform_heave": z,
-            "q": state[:, 0:4].copy(),
-            "qd": state[:, S_QD : S_QD + 4].copy(),
-            "pressures": np.concatenate([state[:, S_PA : S_PA + 3], state[:, S_PB : S_PB + 3]], 1),
-            "valve": state[:, S_U : S_U + 3].copy(),
+            "time": tr[:, T_TIME].copy(),
+            "tool_point": tr[:, T_TOOL : T_TOOL + 2].copy(),
+            "tool_point_ref": tr[:, T_REF : T_REF + 2].copy(),
+            "tool_point_error": tr[:, T_ERROR].copy(),
+            "pendulum_angle": tr[:, T_Q4].copy(),
+            "pendulum_rate": tr[:, T_Q4D].copy(),
+            "platform_heave": tr[:, T_HEAVE].copy(),
+            "q": tr[:, T_Q : T_Q + 4].copy(),
+            "qd": tr[:, T_QD : T_QD + 4].copy(),
+            "pressures": tr[:, T_PRESSURE : T_PRESSURE + 6].copy(),
+            "valve": tr[:, T_VALVE : T_VALVE + 3].copy(),
         }
 
-    def _reward_terms(self, truth: dict[str, np.ndarray], action: np.ndarray) -> dict[str, Any]:
-        w = self.reward_weights
-        dim = self.action_dim
-        return {
-            "alive": np.full(self.n, w.alive),
-            "tracking": -w.tracking * (truth["tool_point_error"] / w.tracking_scale) ** 2,
-            "pendulum_angle": -w.angle * (truth["pendulum_angle"] / w.angle_scale) ** 2,
-            "pendulum_rate": -w.rate * (truth["pendulum_rate"] / w.rate_scale) ** 2,
-            "action": -w.action * np.sum(action**2, axis=1) / dim,
-            "action_rate": -w.action_rate
-            * np.sum((action - self.previous_action) ** 2, axis=1)
-            / dim,
-        }
+    def row_info(self, row: int, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+        """The single env's ``info`` for ``row``: true values, reward and cost terms.
 
-    def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
-        """The ``info`` quantities of ``rows`` right after a reset (zero reward and cost)."""
-        truth = {key: value[rows] for key, value in self.true_quantities().items()}
-        zeros = np.zeros(len(rows))
-        return {
-            "reward_terms": {
-                name: zeros.copy()
-                for name in (
-                    "alive",
-                    "tracking",
-                    "pendulum_angle",
-                    "pendulum_rate",
-                    "action",
-                    "action_rate",
-                )
-            },
-            "cost": zeros.copy(),
-            "cost_terms": {
-                name: zeros.copy()
-                for name in ("joint_stop", "pressure_relief", "valve_saturation", "pendulum_angle")
-            },
-            "action_clipped": np.zeros(len(rows), dtype=bool),
-            "supply_energy": zeros.copy(),
-            **truth,
+        ``result`` is the return of :meth:`step`; ``None`` after a reset (zero reward, cost).
+        """
+        tr = self.truth[row]
+        info: dict[str, Any] = {
+            "time": float(tr[T_TIME]),
+            "tool_point": tr[T_TOOL : T_TOOL + 2].copy(),
+            "tool_point_ref": tr[T_REF : T_REF + 2].copy(),
+            "tool_point_error": float(tr[T_ERROR]),
+            "pendulum_angle": float(tr[T_Q4]),
+            "pendulum_rate": float(tr[T_Q4D]),
+            "platform_heave": float(tr[T_HEAVE]),
+            "q": tr[T_Q : T_Q + 4].copy(),
+            "qd": tr[T_QD : T_QD + 4].copy(),
+            "pressures": tr[T_PRESSURE : T_PRESSURE + 6].copy(),
+            "valve": tr[T_VALVE : T_VALVE + 3].copy(),
+            "reward_terms": dict(zip(REWARD_TERMS, self.terms[row].tolist(), strict=True)),
+            "cost": float(self.costs[row].sum()),
+            "cost_terms": dict(zip(COST_TERMS, self.costs[row].tolist(), strict=True)),
+            "action_clipped": False,
+            "n_actions_clipped": int(self.clipped_actions[row]),
+            "supply_energy": 0.0,
         }
+        if result is not None:
+            info["action_clipped"] = bool(result["action_clipped"][row])
+            info["supply_energy"] = float(result["supply_energy"][row])
+        return info
+
+    def batch_info(self, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+        """The vector env's ``infos``: the same keys as :meth:`row_info`, arrays over rows,
+        each with Gymnasium's boolean ``"_key"`` mask."""
+        n = self.n
+        tr = self.truth
+        infos: dict[str, Any] = {
+            "time": tr[:, T_TIME].copy(),
+            "tool_point": tr[:, T_TOOL : T_TOOL + 2].copy(),
+            "tool_point_ref": tr[:, T_REF : T_REF + 2].copy(),
+            "tool_point_error": tr[:, T_ERROR].copy(),
+            "pendulum_angle": tr[:, T_Q4].copy(),
+            "pendulum_rate": tr[:, T_Q4D].copy(),
+            "platform_heave": tr[:, T_HEAVE].copy(),
+            "q": tr[:, T_Q : T_Q + 4].copy(),
+            "qd": tr[:, T_QD : T_QD + 4].copy(),
+            "pressures": tr[:, T_PRESSURE : T_PRESSURE + 6].copy(),
+            "valve": tr[:, T_VALVE : T_VALVE + 3].copy(),
+            "reward_terms": {name: self.terms[:, k].copy() for k, name in enumerate(REWARD_TERMS)},
+            "cost": self.costs.sum(axis=1),
+            "cost_terms": {name: self.costs[:, k].copy() for k, name in enumerate(COST_TERMS)},
+            "action_clipped": np.zeros(n, dtype=bool),
+            "n_actions_clipped": self.clipped_actions.copy(),
+            "supply_energy": np.zeros(n),
+        }
+        if result is not None:
+            infos["action_clipped"] = result["action_clipped"].copy()
+            infos["supply_energy"] = result["supply_energy"].copy()
+        mask = np.ones(n, dtype=bool)
+        for key in list(infos):
+            if isinstance(infos[key], dict):
+                infos[key].update({f"_{name}": mask for name in list(infos[key])})
+            infos[f"_{key}"] = mask
+        return infos
 
     def describe(self) -> dict[str, Any]:
         """Settings of this task (for metadata files)."""

@@ -116,8 +116,7 @@ class HeaveCraneVectorEnv(VectorEnv):
                 rng = self.task.rngs[row]
             self.task.reset_row(row, rng)
         self._needs_reset[:] = False
-        rows = np.arange(self.num_envs)
-        return self.task.observation.copy(), _vector_info(self.task.reset_info(rows), rows)
+        return self.task.observation.copy(), self.task.batch_info()
 
     def step(
         self, actions: np.ndarray
@@ -134,45 +133,16 @@ class HeaveCraneVectorEnv(VectorEnv):
         truncated = result["truncated"].copy()
         if restart.size:
             for row in restart:
+                # reset_row zeroes this row's reward and cost terms, so infos report zeros
                 self.task.reset_row(int(row), self.task.rngs[row])
-            reset_info = self.task.reset_info(restart)
-            _overwrite_rows(result, reset_info, restart)
+            result["action_clipped"][restart] = False
+            result["supply_energy"][restart] = 0.0
             rewards[restart] = 0.0
             terminated[restart] = False
             truncated[restart] = False
         self._needs_reset = terminated | truncated
-        rows = np.arange(self.num_envs)
-        infos = _vector_info(result, rows)
-        infos["n_actions_clipped"] = self.task.clipped_actions.copy()
-        infos["_n_actions_clipped"] = np.ones(self.num_envs, dtype=bool)
+        infos = self.task.batch_info(result)
         return self.task.observation.copy(), rewards, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:
         self.closed = True
-
-
-def _overwrite_rows(
-    result: dict[str, Any], replacement: Mapping[str, Any], rows: np.ndarray
-) -> None:
-    for key, value in replacement.items():
-        if isinstance(value, Mapping):
-            for name, part in value.items():
-                result[key][name][rows] = part
-        elif key in result:
-            result[key][rows] = value
-
-
-def _vector_info(result: Mapping[str, Any], rows: np.ndarray) -> dict[str, Any]:
-    """Gymnasium's vector ``infos``: every key an array with a ``"_key"`` mask."""
-    infos: dict[str, Any] = {}
-    mask = np.ones(len(rows), dtype=bool)
-    for key, value in result.items():
-        if key in ("reward", "terminated", "truncated"):
-            continue
-        if isinstance(value, Mapping):
-            infos[key] = {name: np.asarray(part).copy() for name, part in value.items()}
-            infos[key].update({f"_{name}": mask.copy() for name in value})
-        else:
-            infos[key] = np.asarray(value).copy()
-        infos[f"_{key}"] = mask.copy()
-    return infos

@@ -1,0 +1,401 @@
+"""Pygame drawing of the heave crane, in the manner of Gymnasium's classic-control envs.
+
+:class:`CraneRenderer` draws one frame of the rig in a fixed window of the *global* frame
+(metres, axis 1 horizontal toward the tool, axis 2 up): the fixed ground/sea line, the Stewart
+platform whose deck heaves by z, the crane pedestal on the deck, the boom, link 2 with the
+telescope beam sliding out of it, the three cylinders between their pins, the pendulum with its
+payload, the target tool point, a trace of recent tool points and a status line. The crane's
+geometry is computed in its local frame L (origin at joint 1) and shifted by (0, z).
+
+Cylinder drawing convention (the model only fixes the pin distances and the angle between the
+pin rays, θ = angle_offset + q, DESIGN.md §2; this is one layout that realises it exactly):
+
+* boom cylinder (q1): base pin on the pedestal at ``pin_base`` from joint 1 along the fixed
+  direction −angle_offset (below the horizontal, toward the tool); boom pin at ``pin_link``
+  along the boom, direction q1. The angle between the rays is q1 + angle_offset.
+* knuckle cylinder (q2): boom pin at ``pin_base`` from joint 2 along q1 + π + angle_offset
+  (behind joint 2, below the boom); link-2 pin on a lever at ``pin_link`` behind joint 2 along
+  q1 − q2 + π (link 2 continued backwards). The angle between the rays is q2 + angle_offset.
+* telescope cylinder (q3): parallel to link 2, barrel on the outer tube, rod end on the beam.
+
+Reflecting both pins of a cylinder through its joint leaves the pin distance unchanged, so the
+mirrored layout would be equally valid; this one is the usual knuckle-boom arrangement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.error import DependencyNotInstalled
+
+from heave_gym.params import RigParams
+
+__all__ = ["TRACE_LENGTH", "CraneRenderer"]
+
+TRACE_LENGTH = 300  # recent tool points drawn as the trace
+
+# fixed world window (global frame, m) and scenery; the screen's aspect sets the top edge
+WORLD_LEFT, WORLD_RIGHT, WORLD_BOTTOM = -0.8, 2.2, -1.0
+GROUND_Y = -0.95  # global height of the fixed ground/sea line (m)
+BASE_PLATE = (-0.65, 0.65, GROUND_Y, GROUND_Y + 0.05)  # x0, x1, y0, y1 of the fixed base (global)
+DECK = (-0.6, 0.6, -0.50, -0.45)  # Stewart platform deck (local frame, moves with z)
+PEDESTAL_HALF_WIDTH = 0.07  # m
+# Stewart platform legs in side view: (x on the base plate, x on the deck)
+LEGS = ((-0.55, -0.40), (-0.25, -0.45), (-0.15, 0.05), (0.15, -0.05), (0.25, 0.45), (0.55, 0.40))
+TELESCOPE_CYLINDER = (0.05, 0.45, 0.045)  # barrel start and end along link 2, offset (m)
+
+# colours (RGB)
+SKY = (246, 246, 242)
+SEA = (96, 146, 196)
+GROUND = (40, 60, 90)
+STEEL = (120, 124, 132)
+DECK_COLOUR = (90, 94, 104)
+BOOM = (232, 150, 36)
+KNUCKLE = (214, 120, 30)
+BEAM = (200, 202, 208)
+BARREL = (64, 68, 78)
+ROD = (176, 180, 190)
+JOINT = (30, 30, 30)
+ROPE = (20, 20, 20)
+PAYLOAD = (196, 44, 52)
+TARGET = (0, 150, 60)
+TRACE = (40, 90, 210)
+TEXT = (10, 10, 10)
+
+
+def _unit(angle: float) -> tuple[float, float]:
+    return math.cos(angle), math.sin(angle)
+
+
+class CraneRenderer:
+    """Draws the crane with pygame; ``"human"`` opens a window, ``"rgb_array"`` returns pixels.
+
+    Parameters
+    ----------
+    rig
+        The rig whose link lengths, cylinder pins and payload length are drawn.
+    render_mode
+        ``"human"`` (a pygame window ticked at ``metadata["render_fps"]``) or ``"rgb_array"``.
+    metadata
+        The env's metadata; only ``"render_fps"`` is read.
+    width, height
+        Screen size in pixels (600 × 450 by default).
+
+    Raises
+    ------
+    gymnasium.error.DependencyNotInstalled
+        If pygame is missing (``pip install "heave_gym[render]"``).
+    """
+
+    def __init__(
+        self,
+        rig: RigParams,
+        render_mode: str,
+        metadata: Mapping[str, Any] | None = None,
+        width: int = 600,
+        height: int = 450,
+    ) -> None:
+        if render_mode not in ("human", "rgb_array"):
+            raise ValueError(f"render_mode = {render_mode!r}: expected 'human' or 'rgb_array'")
+        if width < 1 or height < 1:
+            raise ValueError(f"screen size {width}×{height}: expected positive pixels")
+        _import_pygame()
+        self.rig = rig
+        self.render_mode = render_mode
+        self.fps = float((metadata or {}).get("render_fps", 50))
+        self.width, self.height = int(width), int(height)
+        self.scale = self.width / (WORLD_RIGHT - WORLD_LEFT)  # px per m
+        self.world_top = WORLD_BOTTOM + self.height / self.scale
+        self._reset_handles()
+
+    def _reset_handles(self) -> None:
+        # pygame objects, created lazily on the first draw (and dropped on pickling)
+        self._surface: Any = None
+        self._window: Any = None
+        self._clock: Any = None
+        self._font: Any = None
+        self._font_failed = False
+
+    # --- geometry (no pygame) ---------------------------------------------------------------
+    def geometry(self, q: Sequence[float], heave: float) -> dict[str, tuple[float, float]]:
+        """Key points of the rig (global frame, m) at joints ``q`` = (q1, q2, q3, q4), heave z.
+
+        Keys: ``joint1``, ``joint2``, ``link2_end``, ``beam_start``, ``tool_point`` (P),
+        ``payload`` (C = P + L_C (sin q4, −cos q4)), ``boom_cyl_base``, ``boom_cyl_link``,
+        ``knuckle_cyl_base``, ``knuckle_cyl_link``, ``tele_cyl_start``, ``tele_cyl_end``,
+        ``tele_rod_end``.
+        """
+        q1, q2, q3, q4 = (float(v) for v in q[:4])
+        links, cyl = self.rig.links, self.rig.cylinders
+        z = float(heave)
+        L1, L2 = links.boom.length, links.knuckle.length
+        e1, e2 = _unit(q1), _unit(q1 - q2)
+        n2 = (-e2[1], e2[0])  # link 2's upward normal
+
+        def at(origin: tuple[float, float], d: tuple[float, float], s: float) -> tuple[float, float]:
+            return origin[0] + s * d[0], origin[1] + s * d[1]
+
+        j1 = (0.0, z)
+        j2 = at(j1, e1, L1)
+        tip = at(j2, e2, L2 + q3)
+        payload = (
+            tip[0] + self.rig.pendulum.length * math.sin(q4),
+            tip[1] - self.rig.pendulum.length * math.cos(q4),
+        )
+        b0, b1, offset = TELESCOPE_CYLINDER
+        return {
+            "joint1": j1,
+            "joint2": j2,
+            "link2_end": at(j2, e2, L2),
+            "beam_start": at(j2, e2, L2 + q3 - links.telescope.length),
+            "tool_point": tip,
+            "payload": payload,
+            "boom_cyl_base": at(j1, _unit(-cyl.boom.angle_offset), cyl.boom.pin_base),
+            "boom_cyl_link": at(j1, e1, cyl.boom.pin_link),
+            "knuckle_cyl_base": at(
+                j2, _unit(q1 + math.pi + cyl.knuckle.angle_offset), cyl.knuckle.pin_base
+            ),
+            "knuckle_cyl_link": at(j2, _unit(q1 - q2 + math.pi), cyl.knuckle.pin_link),
+            "tele_cyl_start": at(at(j2, e2, b0), n2, offset),
+            "tele_cyl_end": at(at(j2, e2, b1), n2, offset),
+            "tele_rod_end": at(at(j2, e2, b1 + q3), n2, offset),
+        }
+
+    def to_screen(self, x: float, y: float) -> tuple[int, int]:
+        """Pixel of the global point (x, y) m (screen y grows downwards)."""
+        return (
+            round((x - WORLD_LEFT) * self.scale),
+            round(self.height - (y - WORLD_BOTTOM) * self.scale),
+        )
+
+    # --- drawing ------------------------------------------------------------------------------
+    def draw(
+        self,
+        q: Sequence[float],
+        heave: float,
+        target: Sequence[float],
+        trace: Sequence[tuple[float, float]] = (),
+        time: float = 0.0,
+    ) -> np.ndarray | None:
+        """Draw one frame; return an (H, W, 3) uint8 array in ``"rgb_array"`` mode, else None.
+
+        Parameters
+        ----------
+        q
+            True joint values (q1, q2 rad, q3 m, q4 rad).
+        heave
+            Platform heave z (m); the whole crane is drawn shifted up by z.
+        target
+            Reference tool point, global frame (m), drawn as a cross.
+        trace
+            Recent global tool points (m); the last :data:`TRACE_LENGTH` are drawn.
+        time
+            Simulation time (s) for the status line.
+        """
+        pygame, gfxdraw = _import_pygame()
+        if self._surface is None:
+            self._surface = pygame.Surface((self.width, self.height))
+            self._clock = pygame.time.Clock()
+        surf = self._surface
+        surf.fill(SKY)
+        g = self.geometry(q, heave)
+        z = float(heave)
+        px = self.scale  # m -> px
+
+        # fixed scenery: sea below the ground line, the platform's base plate
+        ground = self.to_screen(WORLD_LEFT, GROUND_Y)[1]
+        surf.fill(SEA, (0, ground, self.width, max(self.height - ground, 0)))
+        gfxdraw.hline(surf, 0, self.width - 1, ground, GROUND)
+        x0, x1, y0, y1 = BASE_PLATE
+        self._rect(surf, gfxdraw, x0, x1, y0, y1, STEEL)
+
+        # Stewart platform: legs from the base plate to the heaving deck, then deck and pedestal
+        x0, x1, y0, y1 = DECK
+        for x_base, x_deck in LEGS:
+            self._line(surf, gfxdraw, (x_base, BASE_PLATE[3]), (x_deck, y0 + z), 0.025, STEEL)
+        self._rect(surf, gfxdraw, x0, x1, y0 + z, y1 + z, DECK_COLOUR)
+        w = PEDESTAL_HALF_WIDTH
+        self._rect(surf, gfxdraw, -w, w, y1 + z, z, DECK_COLOUR)
+        # bracket from the pedestal to the boom cylinder's base pin
+        self._line(surf, gfxdraw, (0.0, y1 + z), g["boom_cyl_base"], 0.03, DECK_COLOUR)
+
+        # boom with its cylinder
+        self._cylinder(surf, gfxdraw, g["boom_cyl_base"], g["boom_cyl_link"], 0)
+        self._line(surf, gfxdraw, g["joint1"], g["joint2"], 0.07, BOOM)
+        # knuckle: bracket on the boom, lever on link 2, cylinder between them
+        self._line(surf, gfxdraw, g["joint2"], g["knuckle_cyl_base"], 0.03, BOOM)
+        self._line(surf, gfxdraw, g["joint2"], g["knuckle_cyl_link"], 0.035, KNUCKLE)
+        self._cylinder(surf, gfxdraw, g["knuckle_cyl_base"], g["knuckle_cyl_link"], 1)
+        # telescope beam inside the outer tube (link 2), then its cylinder on top
+        self._line(surf, gfxdraw, g["beam_start"], g["tool_point"], 0.035, BEAM)
+        self._line(surf, gfxdraw, g["joint2"], g["link2_end"], 0.06, KNUCKLE)
+        self._line(surf, gfxdraw, g["tele_cyl_start"], g["tele_rod_end"], 0.012, ROD)
+        self._line(surf, gfxdraw, g["tele_cyl_start"], g["tele_cyl_end"], 0.028, BARREL)
+        rod_end = g["tele_rod_end"]
+        e2 = _unit(float(q[0]) - float(q[1]))
+        offset = TELESCOPE_CYLINDER[2]
+        rod_foot = (rod_end[0] + offset * e2[1], rod_end[1] - offset * e2[0])
+        self._line(surf, gfxdraw, rod_end, rod_foot, 0.012, BARREL)
+        for name in ("joint1", "joint2"):
+            self._disc(surf, gfxdraw, g[name], 0.022, JOINT)
+
+        # trace of recent global tool points
+        if len(trace) >= 2:
+            pts = np.asarray(trace[-TRACE_LENGTH:], dtype=np.float64)
+            if np.all(np.isfinite(pts)):
+                sx = np.rint((pts[:, 0] - WORLD_LEFT) * px)
+                sy = np.rint(self.height - (pts[:, 1] - WORLD_BOTTOM) * px)
+                pygame.draw.aalines(surf, TRACE, False, np.stack([sx, sy], axis=1).tolist())
+
+        # target cross (global)
+        tx, ty = self.to_screen(float(target[0]), float(target[1]))
+        arm = 8
+        pygame.draw.line(surf, TARGET, (tx - arm, ty - arm), (tx + arm, ty + arm), 2)
+        pygame.draw.line(surf, TARGET, (tx - arm, ty + arm), (tx + arm, ty - arm), 2)
+
+        # pendulum: rod from the tool point to the payload's centre of mass
+        self._line(surf, gfxdraw, g["tool_point"], g["payload"], 0.012, ROPE)
+        self._disc(surf, gfxdraw, g["tool_point"], 0.015, JOINT)
+        self._disc(surf, gfxdraw, g["payload"], 0.055, PAYLOAD)
+
+        self._text(surf, f"t = {time:6.2f} s   heave z = {z:+.3f} m")
+
+        if self.render_mode == "human":
+            if self._window is None:
+                pygame.display.init()
+                pygame.display.set_caption("heave_gym: HeaveCrane")
+                self._window = pygame.display.set_mode((self.width, self.height))
+            self._window.blit(surf, (0, 0))
+            pygame.event.pump()
+            self._clock.tick(self.fps)
+            pygame.display.flip()
+            return None
+        # copy out of the surface (the pixel view locks it); (W, H, 3) -> (H, W, 3)
+        view = pygame.surfarray.pixels3d(surf)
+        frame = np.transpose(view, (1, 0, 2)).copy(order="C")
+        del view
+        return frame
+
+    def close(self) -> None:
+        """Close the window (human mode) and drop the surfaces; safe to call repeatedly."""
+        if self._window is not None:
+            import pygame
+
+            pygame.display.quit()
+        self._reset_handles()
+
+    # --- pickling: pygame objects are recreated on the next draw -------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for key in ("_surface", "_window", "_clock", "_font"):
+            state[key] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
+    # --- primitives ---------------------------------------------------------------------------
+    def _line(
+        self,
+        surf: Any,
+        gfxdraw: Any,
+        a: tuple[float, float],
+        b: tuple[float, float],
+        width: float,
+        colour: tuple[int, int, int],
+    ) -> None:
+        """A thick anti-aliased segment a–b (global m) of ``width`` m as a filled quad."""
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        norm = math.hypot(dx, dy)
+        if norm < 1e-12:
+            return
+        h = 0.5 * width
+        nx, ny = -dy / norm * h, dx / norm * h
+        quad = [
+            self.to_screen(a[0] + nx, a[1] + ny),
+            self.to_screen(b[0] + nx, b[1] + ny),
+            self.to_screen(b[0] - nx, b[1] - ny),
+            self.to_screen(a[0] - nx, a[1] - ny),
+        ]
+        gfxdraw.aapolygon(surf, quad, colour)
+        gfxdraw.filled_polygon(surf, quad, colour)
+
+    def _rect(
+        self,
+        surf: Any,
+        gfxdraw: Any,
+        x0: float,
+        x1: float,
+        y0: float,
+        y1: float,
+        colour: tuple[int, int, int],
+    ) -> None:
+        corners = [self.to_screen(x0, y0), self.to_screen(x1, y0)]
+        corners += [self.to_screen(x1, y1), self.to_screen(x0, y1)]
+        gfxdraw.aapolygon(surf, corners, colour)
+        gfxdraw.filled_polygon(surf, corners, colour)
+
+    def _disc(
+        self,
+        surf: Any,
+        gfxdraw: Any,
+        centre: tuple[float, float],
+        radius: float,
+        colour: tuple[int, int, int],
+    ) -> None:
+        cx, cy = self.to_screen(*centre)
+        r = max(round(radius * self.scale), 1)
+        gfxdraw.aacircle(surf, cx, cy, r, colour)
+        gfxdraw.filled_circle(surf, cx, cy, r, colour)
+
+    def _cylinder(
+        self,
+        surf: Any,
+        gfxdraw: Any,
+        base: tuple[float, float],
+        link: tuple[float, float],
+        joint: int,
+    ) -> None:
+        """A revolute cylinder: rod over the full pin distance, barrel of closed length at base."""
+        cyl = self.rig.cylinders.as_list()[joint]
+        length = math.hypot(link[0] - base[0], link[1] - base[1])
+        if length < 1e-12:
+            return
+        barrel = min(cyl.closed_length, length) / length
+        barrel_end = (base[0] + barrel * (link[0] - base[0]), base[1] + barrel * (link[1] - base[1]))
+        self._line(surf, gfxdraw, base, link, 0.014, ROD)
+        self._line(surf, gfxdraw, base, barrel_end, 0.03, BARREL)
+        for pin in (base, link):
+            self._disc(surf, gfxdraw, pin, 0.012, JOINT)
+
+    def _text(self, surf: Any, text: str) -> None:
+        """The status line; skipped when pygame's font module is unavailable."""
+        if self._font_failed:
+            return
+        try:
+            import pygame
+
+            if self._font is None:
+                pygame.font.init()
+                self._font = pygame.font.Font(None, 20)
+            surf.blit(self._font.render(text, True, TEXT), (8, 6))
+        except (ImportError, NotImplementedError, OSError, RuntimeError) as error:
+            # pygame.error subclasses RuntimeError; a missing SDL_ttf raises NotImplementedError
+            self._font_failed = True
+            self._font = None
+            del error
+
+
+def _import_pygame() -> tuple[Any, Any]:
+    """pygame and pygame.gfxdraw, or DependencyNotInstalled with the install hint."""
+    try:
+        import pygame
+        from pygame import gfxdraw
+    except ImportError as error:
+        raise DependencyNotInstalled(
+            'pygame is not installed; rendering needs it: pip install "heave_gym[render]"'
+        ) from error
+    return pygame, gfxdraw
