@@ -36,7 +36,7 @@ from heave_gym.envs._compiled import (
 from heave_gym.envs.scenarios import Scenario, load_scenario, reference_vector
 from heave_gym.model import kernel, sensors
 from heave_gym.model.control_laws import ToolPointLaw
-from heave_gym.model.kinematics import jacobian
+from heave_gym.model.kinematics import tool_point_velocity_batch
 from heave_gym.model.layout import (
     C_FC,
     C_FV,
@@ -387,12 +387,10 @@ class CraneTask:
         ix = self.layout.index
         q = values[:, ix("q1") : ix("q3") + 1]
         qd = values[:, ix("q1_rate") : ix("q3_rate") + 1]
-        L1, L2 = self.rig.link_lengths
-        xd = np.empty((self.n, 2))
-        for i in range(self.n):
-            j = jacobian(q[i, 0], q[i, 1], q[i, 2], L1, L2)
-            xd[i, 0] = j[0] * qd[i, 0] + j[1] * qd[i, 1] + j[2] * qd[i, 2]
-            xd[i, 1] = j[3] * qd[i, 0] + j[4] * qd[i, 1] + j[5] * qd[i, 2]
+        xd = np.empty((q.shape[0], 2))
+        tool_point_velocity_batch(
+            np.ascontiguousarray(q), np.ascontiguousarray(qd), *self.rig.link_lengths, xd
+        )
         return law(
             values[:, ix("tool_point_x") : ix("tool_point_y") + 1],
             xd,

@@ -17,7 +17,14 @@ from numba import njit
 
 from heave_gym.model._jit import FASTMATH
 
-__all__ = ["forward", "jacobian", "jacobian_array", "jdot_qdot", "tool_point_velocity"]
+__all__ = [
+    "forward",
+    "jacobian",
+    "jacobian_array",
+    "jdot_qdot",
+    "tool_point_velocity",
+    "tool_point_velocity_batch",
+]
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -88,6 +95,17 @@ def tool_point_velocity(
     """ẋ_P = J q̇ in frame L (m/s), eq. 5."""
     j11, j12, j13, j21, j22, j23 = jacobian(q1, q2, q3, L1, L2)
     return j11 * qd1 + j12 * qd2 + j13 * qd3, j21 * qd1 + j22 * qd2 + j23 * qd3
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def tool_point_velocity_batch(
+    q: np.ndarray, qd: np.ndarray, L1: float, L2: float, out: np.ndarray
+) -> None:
+    """Fill ``out`` (N, 2) with ẋ_P = J(q) q̇ for joint rows ``q``, ``qd`` (N, ≥3)."""
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1] = tool_point_velocity(
+            q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], L1, L2
+        )
 
 
 def jacobian_array(q: np.ndarray, L1: float, L2: float) -> np.ndarray:
