@@ -33,9 +33,11 @@ from heave_gym.model import kernel
 from heave_gym.model.layout import S_QD, S_U, pack_params
 from heave_gym.params import load_rig
 
-# Candidate physics rates (Hz). 500 Hz is the lowest that passes the 10 s bounds, with a
-# margin of about 100x on the nominal rig; the errors fall as rate⁻⁴ up to 2 kHz. Each rate
-# reuses the same (cached) reference, and a kernel run costs milliseconds.
+# Candidate physics rates (Hz); each reuses the same cached reference, a kernel run costs
+# milliseconds. On the nominal rig 500 Hz is the lowest that passes the 10 s bounds, with a
+# margin of about 100x, and the errors fall as rate⁻⁴ up to 2 kHz. The margin hinges on the
+# stiffest mode, the Coulomb friction slope F_c/v_s: with friction.coulomb_velocity = 0.01 m/s
+# instead of 0.05, 500 Hz fails every bound and 1 kHz the pressure bound (0.57 % of supply).
 PHYSICS_RATES = (500.0, 1000.0, 2000.0)
 
 TOOL_POINT_TOL = 1e-4  # m
@@ -108,13 +110,16 @@ def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
     _check_kernel(tier, case, LONG_STEPS, rate)
 
 
-def test_excitation_is_held_per_control_period() -> None:
-    """The reference holds the same command the kernel is given: one sample per period."""
+def test_excitation_heave_matches_what_the_kernel_is_given() -> None:
+    """The reference's z̈(t) is the second derivative of the heave the kernel is given."""
     ex = CASES["heave"]
-    u = ex.command(3 * CONTROL_PERIOD)
-    assert u.shape == (3,)
-    assert np.all(np.abs(u) < 0.5)
-    # z̈ is the second derivative of z = a sin(ω t)
+    heave = ex.heave()
+    assert heave.amplitude.tolist() == [0.15]
+    assert heave.omega.tolist() == [pytest.approx(2.0 * math.pi * 0.2)]
     t, h = 1.234, 1e-4
-    z = [ex.heave_amplitude * math.sin(ex.heave_omega * s) for s in (t - h, t, t + h)]
-    assert ex.zdd(t) == pytest.approx((z[0] - 2 * z[1] + z[2]) / h**2, rel=1e-5)
+    z = [
+        float(np.sum(heave.amplitude * np.sin(heave.omega * s + heave.phase)))
+        for s in (t - h, t, t + h)
+    ]
+    assert ex.zdd(t) == pytest.approx((z[0] - 2.0 * z[1] + z[2]) / h**2, rel=1e-5)
+    assert CASES["still"].zdd(t) == 0.0

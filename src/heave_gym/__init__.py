@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from heave_gym._numba_cache import purge_stale_caches
+
+purge_stale_caches()  # before any compiled module is imported
+
 __version__ = "0.1.0"
 
 __all__ = ["ENV_IDS", "__version__", "register_envs"]
