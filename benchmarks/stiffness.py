@@ -2,7 +2,8 @@
 
 An explicit RK4 step of h seconds is stable for real eigenvalues with h|λ| < 2.78 and for
 imaginary ones with h|λ| < 2.83. This script linearises the hydraulic tier by central
-differences at several poses and spool openings and prints max |λ| and h|λ| at 1 kHz.
+differences at several poses (one pressed into the joint stops) and spool openings, and
+prints max |λ| and h|λ| at 1 kHz.
 
     python benchmarks/stiffness.py
 """

@@ -157,7 +157,7 @@ def chamber_volumes(p: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, np.n
     for j in range(3):
         x = np.array([cylinder_geometry(p, j, float(q))[0] for q in states[:, j]])
         stroke = p[cylinder_index(j, C_STROKE)]
-        assert 0.0 < x.min() and x.max() < stroke, f"cylinder {j} reached an end stop"
+        assert x.min() > 0.0 and x.max() < stroke, f"cylinder {j} reached an end stop"
         vol_a[:, j] = p[cylinder_index(j, C_V0A)] + p[cylinder_index(j, C_AA)] * x
         vol_b[:, j] = p[cylinder_index(j, C_V0B)] + p[cylinder_index(j, C_AB)] * (stroke - x)
     return vol_a, vol_b

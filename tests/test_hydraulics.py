@@ -19,6 +19,7 @@ from heave_gym.model.hydraulics import (
     chamber_rates,
     cylinder_force,
     cylinder_geometry,
+    joint_stop_force,
     orifice,
     quasi_static_actuator,
     valve_flows,
@@ -33,7 +34,9 @@ from heave_gym.model.layout import (
     C_QN,
     C_STROKE,
     P_ES_C,
+    P_ES_CP,
     P_ES_K,
+    P_ES_KP,
     P_FRIC_V,
     P_PLAM,
     P_PRELIEF,
@@ -41,7 +44,6 @@ from heave_gym.model.layout import (
     P_PT,
     P_QHI,
     P_QLO,
-    P_SW_FRICTION,
     P_SW_LEAKAGE,
     cylinder_index,
     pack_params,
@@ -187,26 +189,40 @@ def test_stroke_covers_joint_range(joint: int) -> None:
 
 
 @pytest.mark.parametrize("joint", JOINTS)
-def test_end_stops_only_push(joint: int) -> None:
-    """With zero pressure and friction off, the force is the end stop's alone: zero inside the
-    stroke, ≥ 0 below x = 0, ≤ 0 beyond the stroke, whatever the velocity."""
+def test_cylinder_force_is_pressure_minus_friction(joint: int) -> None:
+    """Inside or outside the stroke, the piston force is p_A A_A − p_B A_B minus friction: the
+    mechanical limits are joint stops, not cylinder forces."""
     p = P.copy()
-    p[P_SW_FRICTION] = 0.0
     stroke = cyl(p, joint, C_STROKE)
-    k, c = p[P_ES_K], p[P_ES_C]
-    for xd in (-2.0, -0.1, 0.0, 0.1, 2.0):
-        for x in np.linspace(0.0, stroke, 7):
-            assert cylinder_force(p, joint, float(x), xd, 0.0, 0.0) == 0.0
+    for x in (-1e-3, 0.0, 0.5 * stroke, stroke + 1e-3):
+        for xd in (-0.1, 0.0, 0.1):
+            expected = 3e6 * cyl(p, joint, C_AA) - 2e6 * cyl(p, joint, C_AB)
+            expected -= cyl(p, joint, C_FC) * math.tanh(xd / p[P_FRIC_V])
+            expected -= cyl(p, joint, C_FV) * xd
+            got = cylinder_force(p, joint, x, xd, 3e6, 2e6)
+            assert got == pytest.approx(expected, rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize("joint", JOINTS)
+def test_joint_stops_only_push(joint: int) -> None:
+    """Zero inside the joint range, ≥ 0 below the lower limit, ≤ 0 beyond the upper one,
+    k·depth − c·q̇ when engaged, and a joint leaving a stop fast is released, not pulled."""
+    p = P.copy()
+    lo, hi = p[P_QLO + joint], p[P_QHI + joint]
+    k = p[P_ES_KP] if joint == 2 else p[P_ES_K]
+    c = p[P_ES_CP] if joint == 2 else p[P_ES_C]
+    for qd in (-2.0, -0.1, 0.0, 0.1, 2.0):
+        for q in np.linspace(lo, hi, 7):
+            assert joint_stop_force(p, joint, float(q), qd) == 0.0
         for depth in (1e-5, 1e-3, 5e-3):
-            low = cylinder_force(p, joint, -depth, xd, 0.0, 0.0)
-            high = cylinder_force(p, joint, stroke + depth, xd, 0.0, 0.0)
+            low = joint_stop_force(p, joint, lo - depth, qd)
+            high = joint_stop_force(p, joint, hi + depth, qd)
             assert low >= 0.0
             assert high <= 0.0
-            assert low == pytest.approx(max(0.0, k * depth - c * xd))
-            assert high == pytest.approx(min(0.0, -k * depth - c * xd))
-    # a piston leaving the stop fast is released, not pulled back
-    assert cylinder_force(p, joint, -1e-4, 1.0, 0.0, 0.0) == 0.0
-    assert cylinder_force(p, joint, stroke + 1e-4, -1.0, 0.0, 0.0) == 0.0
+            assert low == pytest.approx(max(0.0, k * depth - c * qd))
+            assert high == pytest.approx(min(0.0, -k * depth - c * qd))
+    assert joint_stop_force(p, joint, lo - 1e-5, 10.0) == 0.0
+    assert joint_stop_force(p, joint, hi + 1e-5, -10.0) == 0.0
 
 
 # --- quasi-static actuator (the kinematic tier's eq. 16–18) ----------------------------------
@@ -347,8 +363,8 @@ def settle(p: np.ndarray, joint: int, u: float, load: float) -> float:
     that the velocity has settled; return the settled velocity (m/s)."""
     t, y = simulate_cylinder(p, joint, u, load, DURATION)
     x, v, pressures = y[0], y[1], y[2:]
-    assert 0.0 < x.min() and x.max() < cyl(p, joint, C_STROKE), "reached an end stop"
-    assert PT < pressures.min() and pressures.max() < PR, "reached tank or relief pressure"
+    assert x.min() > 0.0 and x.max() < cyl(p, joint, C_STROKE), "reached an end stop"
+    assert pressures.min() > PT and pressures.max() < PR, "reached tank or relief pressure"
     window = v[t >= DURATION - 0.1]
     assert np.ptp(window) < 2e-3 * abs(v[-1]), "not settled"
     return float(v[-1])

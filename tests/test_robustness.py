@@ -5,11 +5,18 @@ from random poses within the joint limits, the pendulum released from up to ±1 
 piecewise-constant spool commands (some beyond ±1, to exercise the clipping), a random payload
 mass and a random sine heave. Driving into the end stops is allowed: the point is that nothing
 blows up. Checked: every state finite; chamber pressures within [p_T, p_relief] (the kernel
-clamps them exactly); spools within [−1, 1]; end-stop overrun bounded (no tunnelling through a
-stop); in the kinematic tier the joints within their limits and the quasi-static pressures
-within [p_T, p_S].
+clamps them exactly); spools within [−1, 1]; the telescope's end-stop overrun bounded by the
+stop's deflection under the relief force; in the kinematic tier the joints within their limits
+and the quasi-static pressures within [p_T, p_S].
 
-Measured: ≈ 1.3 s per hydraulic example and ≈ 0.9 s per kinematic one (8 rigs × 60 s).
+Hypothesis shrinking is switched off: an example is a seed plus a few floats, each costs about a
+second, and shrinking a failure took minutes; the unshrunk failing example is reported as is.
+
+Measured: ≈ 1.0–1.3 s per hydraulic example and ≈ 0.9 s per kinematic one (8 rigs × 60 s).
+
+The joint limits are mechanical stops in joint space (a first version put them at the cylinder
+stroke ends, where a knuckle pushed past its limit could fold over centre: these runs found it);
+the last two tests pin the fix.
 """
 
 from __future__ import annotations
@@ -18,15 +25,15 @@ import math
 import types
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from heave_gym.model import kernel
-from heave_gym.model.hydraulics import cylinder_geometry
 from heave_gym.model.layout import (
     C_AA,
-    C_STROKE,
+    C_TH0,
     P_ES_K,
+    P_ES_KP,
     P_PRELIEF,
     P_PS,
     P_PT,
@@ -117,6 +124,7 @@ def check_common(batch: CraneBatch, low: np.ndarray, high: np.ndarray) -> None:
 ROBUST = settings(
     max_examples=6,
     deadline=None,
+    phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking (see module doc)
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 
@@ -132,14 +140,15 @@ def test_random_valve_commands_hydraulic_tier(experiment: dict[str, object]) -> 
     pressures_high = high[:, S_PA : S_PB + 3]
     assert (pressures_low >= p[:, P_PT, None]).all()
     assert (pressures_high <= p[:, P_PRELIEF, None]).all()
-    # end stops hold: overrun below twice the static deflection under the relief force
     for row in range(batch.n):
+        # every joint overruns its stop by at most 3x the static deflection under the relief
+        # force at the largest moment arm (impacts and payload loads add far less)
         for j in range(3):
-            stroke = p[row, cylinder_index(j, C_STROKE)]
-            bound = 2.0 * p[row, P_PRELIEF] * p[row, cylinder_index(j, C_AA)] / p[row, P_ES_K]
-            x_low, _ = cylinder_geometry(p[row], j, float(low[row, S_Q + j]))
-            x_high, _ = cylinder_geometry(p[row], j, float(high[row, S_Q + j]))
-            assert -bound <= x_low and x_high <= stroke + bound, (row, j, x_low, x_high)
+            arm = 1.0 if j == 2 else 0.15  # m: above the nominal pins' largest arm
+            stiffness = p[row, P_ES_KP] if j == 2 else p[row, P_ES_K]
+            bound = 3.0 * p[row, P_PRELIEF] * p[row, cylinder_index(j, C_AA)] * arm / stiffness
+            assert low[row, S_Q + j] >= p[row, P_QLO + j] - bound, (row, j, low[row, S_Q + j])
+            assert high[row, S_Q + j] <= p[row, P_QHI + j] + bound, (row, j, high[row, S_Q + j])
 
 
 @ROBUST
@@ -155,3 +164,30 @@ def test_random_valve_commands_kinematic_tier(experiment: dict[str, object]) -> 
     # quasi-static pressures stay in the valve's range
     assert (low[:, S_PA : S_PB + 3] >= p[:, P_PT, None]).all()
     assert (high[:, S_PA : S_PB + 3] <= p[:, P_PS, None]).all()
+
+
+def test_end_stop_holds_knuckle_near_its_limit() -> None:
+    """DESIGN.md §2: the end stops make the joint limits physical. Knuckle valve fully open
+    towards its upper limit for 10 s: q2 should stay within 2° of the limit."""
+    batch = CraneBatch(NOMINAL)
+    batch.reset_row(0, (1.2, 1.8, 0.5, 0.0))
+    peak = -math.inf
+    for _ in range(500):
+        batch.step(np.array([[0.0, 1.0, 0.0]]))
+        peak = max(peak, float(batch.state[0, S_Q + 1]))
+    limit = batch.plant[0, P_QHI + 1]
+    assert peak <= limit + math.radians(2.0), f"q2 peaked {peak - limit:.3f} rad past its limit"
+
+
+def test_knuckle_cannot_fold_over_centre() -> None:
+    """A 4.5 kg payload whirling at 20 rad/s from a pose inside the limits, knuckle valve fully
+    open towards its upper limit: the knuckle's pin angle must stay below 180° (with stops at
+    the cylinder it passed 213° and link 2 folded through to q2 ≈ 2.98 rad)."""
+    batch = CraneBatch(load_rig({"pendulum": {"mass": 4.5}}))
+    batch.reset_row(0, (1.5, 2.0, 0.3, 1.5), qd4=20.0)
+    theta0 = batch.plant[0, cylinder_index(1, C_TH0)]
+    peak = -math.inf
+    for _ in range(100):
+        batch.step(np.array([[0.0, 1.0, 0.0]]))
+        peak = max(peak, theta0 + float(batch.state[0, S_Q + 1]))
+    assert peak < math.pi, f"knuckle pin angle reached {math.degrees(peak):.1f}°"

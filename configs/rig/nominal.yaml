@@ -107,9 +107,16 @@ friction:
                               # for randomised rigs; 0.01 m/s would be unstable below 2 kHz
                               # (h|lambda| = 4.7 at 1 kHz). Measured by benchmarks/stiffness.py
 
-end_stops:
-  stiffness: 2.0e6            # N/m at the cylinder; stiff rubber stop (assumed)
-  damping: 2.0e3              # N s/m (assumed; about 0.3 of critical on the telescope)
+end_stops:                    # mechanical stops at the joint limits, spring-dampers in joint space
+  # They act on the joint, not on the cylinder: a stop at the cylinder's stroke end loses its
+  # grip on the joint as the moment arm shrinks, and a knuckle pushed past its limit could fold
+  # over centre. The cylinder strokes cover the joint ranges with 0.5 mm to spare, so the
+  # joints meet these stops first.
+  revolute_stiffness: 5.0e5   # N m/rad: 0.7 mrad of overrun against the knuckle's full
+                              # pressure torque (≈ 360 N m); ω ≈ 580 rad/s on link 2, h ω ≈ 0.6
+  revolute_damping: 500.0     # N m s/rad: about 0.3 of critical on link 2 (≈ 1.5 kg m²)
+  prismatic_stiffness: 2.0e6  # N/m (telescope; ω ≈ 760 rad/s on the ≈ 3.5 kg beam)
+  prismatic_damping: 2.0e3    # N s/m: about 0.4 of critical on the telescope
 
 kinematic:                    # the fast "kinematic" model tier (DESIGN.md §2)
   velocity_lag: 0.03          # s, first-order lag of joint velocity behind the valve's

@@ -18,11 +18,15 @@ _MARKER = "heave_gym_sources.sha256"
 
 
 def _sources_digest() -> str:
+    """Hash of the modules that numba compiles (the ones holding ``@njit``)."""
     digest = hashlib.sha256()
     for folder in _COMPILED_DIRS:
         for path in sorted((_PACKAGE / folder).glob("*.py")):
+            source = path.read_bytes()
+            if b"@njit" not in source and path.name != "_jit.py":
+                continue  # pure-Python modules cannot make a compiled cache stale
             digest.update(path.name.encode())
-            digest.update(path.read_bytes())
+            digest.update(source)
     return digest.hexdigest()
 
 

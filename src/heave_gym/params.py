@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -40,7 +41,7 @@ JOINT_NAMES = ("q1", "q2", "q3")
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=False, allow_inf_nan=False)
 
 
 class LinkParams(_Frozen):
@@ -210,10 +211,13 @@ class FrictionParams(_Frozen):
 
 
 class EndStopParams(_Frozen):
-    """Spring-damper end stops at the cylinder stroke ends: N/m and N s/m."""
+    """Joint-limit stops, spring-dampers in joint space: revolute N m/rad and N m s/rad,
+    prismatic N/m and N s/m."""
 
-    stiffness: Positive
-    damping: NonNegative
+    revolute_stiffness: Positive
+    revolute_damping: NonNegative
+    prismatic_stiffness: Positive
+    prismatic_damping: NonNegative
 
 
 class KinematicTierParams(_Frozen):
@@ -453,9 +457,14 @@ def _format_validation_error(error: ValidationError) -> str:
         message = item["msg"]
         if message.startswith("Value error, "):
             message = message[len("Value error, ") :]
-            # Cross-field checks already name their full field path.
-            prefixed = not where or message.startswith(where.split(".")[0])
-            lines.append(message if prefixed else f"{where}: {message}")
+            # Cross-field checks already name their full field path; a check inside one
+            # object names the bare field ("rod = …"), which gets the object's path.
+            if re.match(r"^\w+ = ", message) and where and not message.startswith(where):
+                lines.append(f"{where}.{message}")
+            elif not where or message.startswith(where.split(".")[0]):
+                lines.append(message)
+            else:
+                lines.append(f"{where}: {message}")
             continue
         expected = message[0].lower() + message[1:] if message else "a valid value"
         for filler in ("input should be ", "should be ", "input "):

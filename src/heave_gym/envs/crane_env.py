@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar
@@ -11,8 +12,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from heave_gym.envs.rendering import TRACE_LENGTH
 from heave_gym.envs.scenarios import Scenario
 from heave_gym.envs.task import OBSERVATION_BOUND, CraneTask, RandomizationRanges, RewardWeights
+from heave_gym.model.layout import P_LC
 
 __all__ = ["HeaveCraneEnv", "observation_table"]
 
@@ -177,7 +180,7 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
             -OBSERVATION_BOUND, OBSERVATION_BOUND, (self.task.obs_dim,), np.float32
         )
         self._renderer: Any = None
-        self._trace: list[tuple[float, float]] = []
+        self._trace: deque[tuple[float, float]] = deque(maxlen=TRACE_LENGTH)
         self._closed = False
 
     # gymnasium passes unknown kwargs straight to __init__; list the valid ones in the error
@@ -201,7 +204,7 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self.task.reset_row(0, self.np_random)
-        self._trace = []
+        self._trace.clear()
         info = self.task.row_info(0)
         if self.render_mode == "human":
             self.render()
@@ -239,6 +242,7 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
             target=info["tool_point_ref"],
             trace=self._trace,
             time=info["time"],
+            payload_length=float(self.task.batch.plant[0, P_LC]),  # the randomised one
         )
 
     def close(self) -> None:

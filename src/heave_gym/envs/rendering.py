@@ -25,7 +25,8 @@ mirrored layout would be equally valid; this one is the usual knuckle-boom arran
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -120,8 +121,12 @@ class CraneRenderer:
         self._font_failed = False
 
     # --- geometry (no pygame) ---------------------------------------------------------------
-    def geometry(self, q: Sequence[float], heave: float) -> dict[str, tuple[float, float]]:
+    def geometry(
+        self, q: Sequence[float], heave: float, payload_length: float | None = None
+    ) -> dict[str, tuple[float, float]]:
         """Key points of the rig (global frame, m) at joints ``q`` = (q1, q2, q3, q4), heave z.
+
+        ``payload_length`` is the true L_C (m) of a randomised plant (default: the rig's).
 
         Keys: ``joint1``, ``joint2``, ``link2_end``, ``beam_start``, ``tool_point`` (P),
         ``payload`` (C = P + L_C (sin q4, −cos q4)), ``boom_cyl_base``, ``boom_cyl_link``,
@@ -135,16 +140,16 @@ class CraneRenderer:
         e1, e2 = _unit(q1), _unit(q1 - q2)
         n2 = (-e2[1], e2[0])  # link 2's upward normal
 
-        def at(origin: tuple[float, float], d: tuple[float, float], s: float) -> tuple[float, float]:
+        def at(
+            origin: tuple[float, float], d: tuple[float, float], s: float
+        ) -> tuple[float, float]:
             return origin[0] + s * d[0], origin[1] + s * d[1]
 
         j1 = (0.0, z)
         j2 = at(j1, e1, L1)
         tip = at(j2, e2, L2 + q3)
-        payload = (
-            tip[0] + self.rig.pendulum.length * math.sin(q4),
-            tip[1] - self.rig.pendulum.length * math.cos(q4),
-        )
+        lc = self.rig.pendulum.length if payload_length is None else float(payload_length)
+        payload = (tip[0] + lc * math.sin(q4), tip[1] - lc * math.cos(q4))
         b0, b1, offset = TELESCOPE_CYLINDER
         return {
             "joint1": j1,
@@ -177,8 +182,9 @@ class CraneRenderer:
         q: Sequence[float],
         heave: float,
         target: Sequence[float],
-        trace: Sequence[tuple[float, float]] = (),
+        trace: Iterable[tuple[float, float]] = (),
         time: float = 0.0,
+        payload_length: float | None = None,
     ) -> np.ndarray | None:
         """Draw one frame; return an (H, W, 3) uint8 array in ``"rgb_array"`` mode, else None.
 
@@ -191,9 +197,13 @@ class CraneRenderer:
         target
             Reference tool point, global frame (m), drawn as a cross.
         trace
-            Recent global tool points (m); the last :data:`TRACE_LENGTH` are drawn.
+            Recent global tool points (m), oldest first (a list, tuple or deque); the last
+            :data:`TRACE_LENGTH` are drawn.
         time
             Simulation time (s) for the status line.
+        payload_length
+            True hinge-to-payload length L_C (m) when the plant is randomised (default: the
+            rig's).
         """
         pygame, gfxdraw = _import_pygame()
         if self._surface is None:
@@ -201,7 +211,7 @@ class CraneRenderer:
             self._clock = pygame.time.Clock()
         surf = self._surface
         surf.fill(SKY)
-        g = self.geometry(q, heave)
+        g = self.geometry(q, heave, payload_length)
         z = float(heave)
         px = self.scale  # m -> px
 
@@ -243,9 +253,11 @@ class CraneRenderer:
             self._disc(surf, gfxdraw, g[name], 0.022, JOINT)
 
         # trace of recent global tool points
+        if not isinstance(trace, (list, tuple)):
+            trace = list(trace)  # a deque or other iterable
         if len(trace) >= 2:
             pts = np.asarray(trace[-TRACE_LENGTH:], dtype=np.float64)
-            if np.all(np.isfinite(pts)):
+            if pts.shape[1:] == (2,) and np.all(np.isfinite(pts)):
                 sx = np.rint((pts[:, 0] - WORLD_LEFT) * px)
                 sy = np.rint(self.height - (pts[:, 1] - WORLD_BOTTOM) * px)
                 pygame.draw.aalines(surf, TRACE, False, np.stack([sx, sy], axis=1).tolist())
@@ -365,7 +377,10 @@ class CraneRenderer:
         if length < 1e-12:
             return
         barrel = min(cyl.closed_length, length) / length
-        barrel_end = (base[0] + barrel * (link[0] - base[0]), base[1] + barrel * (link[1] - base[1]))
+        barrel_end = (
+            base[0] + barrel * (link[0] - base[0]),
+            base[1] + barrel * (link[1] - base[1]),
+        )
         self._line(surf, gfxdraw, base, link, 0.014, ROD)
         self._line(surf, gfxdraw, base, barrel_end, 0.03, BARREL)
         for pin in (base, link):
@@ -382,15 +397,15 @@ class CraneRenderer:
                 pygame.font.init()
                 self._font = pygame.font.Font(None, 20)
             surf.blit(self._font.render(text, True, TEXT), (8, 6))
-        except (ImportError, NotImplementedError, OSError, RuntimeError) as error:
+        except (ImportError, NotImplementedError, OSError, RuntimeError):
             # pygame.error subclasses RuntimeError; a missing SDL_ttf raises NotImplementedError
             self._font_failed = True
             self._font = None
-            del error
 
 
 def _import_pygame() -> tuple[Any, Any]:
     """pygame and pygame.gfxdraw, or DependencyNotInstalled with the install hint."""
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on import
     try:
         import pygame
         from pygame import gfxdraw

@@ -47,7 +47,7 @@ from heave_gym.model.layout import (
     P_MC,
     cylinder_index,
 )
-from heave_gym.model.simulator import CraneBatch
+from heave_gym.model.simulator import CraneBatch, NonFiniteStateError
 from heave_gym.params import (
     AnalyticParams,
     RigParams,
@@ -347,7 +347,8 @@ class CraneTask:
     # --- step -----------------------------------------------------------------------------
     def validate_action(self, action: object) -> tuple[np.ndarray, np.ndarray]:
         """(clipped float64 actions (N, dim), per-row clipped flag); raises on bad input."""
-        array = np.asarray(action, dtype=np.float64)
+        given = np.asarray(action, dtype=np.float64)
+        array = given
         expected = (self.n, self.action_dim)
         if array.shape != expected and not (self.n == 1 and array.shape == expected[1:]):
             shape = expected[1:] if self.n == 1 else expected
@@ -358,7 +359,7 @@ class CraneTask:
         array = array.reshape(expected)
         if not np.all(np.isfinite(array)):
             raise ValueError(
-                f"action = {array.tolist()}: expected finite values (got NaN or infinity)"
+                f"action = {given.tolist()}: expected finite values (got NaN or infinity)"
             )
         clipped = np.clip(array, -1.0, 1.0)
         return clipped, np.any(clipped != array, axis=1)
@@ -404,7 +405,13 @@ class CraneTask:
         """Advance all rows one control period; return per-row step results (arrays)."""
         clipped, was_clipped = self.validate_action(action)
         command = self.physical_command(clipped)
-        diag = self.batch.step(command, self.kernel_mode)
+        try:
+            diag = self.batch.step(command, self.kernel_mode)
+        except NonFiniteStateError as error:
+            raise NonFiniteStateError(
+                f"{error}; agent action {clipped.tolist()} (action_mode={self.action_mode!r}). "
+                "The episode cannot continue: call reset()."
+            ) from error
         self.steps += 1
         self.clipped_actions += was_clipped
         self._post_step(self._all_rows, clipped, diag)

@@ -32,11 +32,15 @@ from heave_gym.model.layout import (
     P_BETA,
     P_CYL,
     P_ES_C,
+    P_ES_CP,
     P_ES_K,
+    P_ES_KP,
     P_FRIC_V,
     P_PLAM,
     P_PS,
     P_PT,
+    P_QHI,
+    P_QLO,
     P_SW_DAMPING,
     P_SW_FRICTION,
     P_SW_LEAKAGE,
@@ -47,6 +51,7 @@ __all__ = [
     "cylinder_force",
     "cylinder_geometry",
     "cylinder_geometry_trig",
+    "joint_stop_force",
     "orifice",
     "quasi_static_actuator",
     "valve_flows",
@@ -116,21 +121,36 @@ def valve_flows(
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def cylinder_force(p: np.ndarray, joint: int, x: float, xd: float, p_a: float, p_b: float) -> float:
-    """Net piston force (N): pressure force − friction + end-stop force.
+    """Net piston force (N): pressure force − friction.
 
-    Friction is Coulomb (tanh-smoothed) plus viscous. The end stops are stiff spring-dampers at
-    x = 0 and x = stroke that only push (a stop never pulls the piston back).
+    Friction is Coulomb (tanh-smoothed) plus viscous. The mechanical limits are joint stops
+    (:func:`joint_stop_force`), which the joints meet before a cylinder bottoms.
     """
     base = P_CYL + joint * CYL_STRIDE
     force = p_a * p[base + C_AA] - p_b * p[base + C_AB]
     force -= p[P_SW_FRICTION] * (p[base + C_FC] * math.tanh(xd / p[P_FRIC_V]) + p[base + C_FV] * xd)
-    stroke = p[base + C_STROKE]
-    c_stop = p[P_ES_C] * p[P_SW_DAMPING]
-    if x < 0.0:
-        force += max(0.0, -p[P_ES_K] * x - c_stop * xd)
-    elif x > stroke:
-        force += min(0.0, -p[P_ES_K] * (x - stroke) - c_stop * xd)
     return force
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def joint_stop_force(p: np.ndarray, joint: int, q: float, qd: float) -> float:
+    """Generalized force of the mechanical stop at ``joint``'s limits (N m, or N).
+
+    A spring-damper in joint space beyond each limit that only pushes the joint back.
+    """
+    if joint == 2:
+        k = p[P_ES_KP]
+        c = p[P_ES_CP] * p[P_SW_DAMPING]
+    else:
+        k = p[P_ES_K]
+        c = p[P_ES_C] * p[P_SW_DAMPING]
+    lower = p[P_QLO + joint]
+    upper = p[P_QHI + joint]
+    if q < lower:
+        return max(0.0, k * (lower - q) - c * qd)
+    if q > upper:
+        return min(0.0, -k * (q - upper) - c * qd)
+    return 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -181,7 +201,9 @@ def quasi_static_actuator(
     ``load`` (N, the piston force needed): both lands carry the same flow ratio, so with
     α = A_B/A_A, u ≥ 0 gives p_B − p_T = α² (p_S − p_A), u < 0 gives p_S − p_B = α² (p_A − p_T);
     with the force balance p_A A_A − p_B A_B = load this fixes both pressures, and the velocity
-    follows from eq. 17. A load beyond the valve's pressure range stalls the cylinder.
+    follows from eq. 17. A load the valve cannot hold (p_A clamped to [p_T, p_S]) stalls a
+    cylinder driven against it; an overrunning load beyond that range is not balanced and the
+    cylinder keeps the valve's quasi-static speed (loads of the nominal rig stay far inside).
     """
     base = P_CYL + joint * CYL_STRIDE
     area_a = p[base + C_AA]

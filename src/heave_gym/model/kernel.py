@@ -42,19 +42,17 @@ from heave_gym.model.hydraulics import (
     cylinder_force,
     cylinder_geometry,
     cylinder_geometry_trig,
+    joint_stop_force,
     quasi_static_actuator,
     valve_flows,
 )
 from heave_gym.model.kinematics import jacobian, jdot_qdot
 from heave_gym.model.layout import (
-    C_STROKE,
-    CYL_STRIDE,
     N_STATE,
     P_BC,
     P_COM1,
     P_COM2,
     P_COM3TIP,
-    P_CYL,
     P_G,
     P_JC,
     P_KIN_LAG,
@@ -171,7 +169,8 @@ def _hydraulic_rates(
         p_b = x[S_PB + j]
         q_a, q_b, q_s = valve_flows(p, j, x[S_U + j], p_a, p_b)
         force = cylinder_force(p, j, pos, vel, p_a, p_b)
-        rhs[j] = force * arm - rhs[j]
+        stop = joint_stop_force(p, j, x[j], x[S_QD + j])
+        rhs[j] = force * arm + stop - rhs[j]
         dpa, dpb = chamber_rates(p, j, pos, vel, q_a, q_b, p_a, p_b, p[P_PRELIEF])
         dx[S_PA + j] = dpa
         dx[S_PB + j] = dpb
@@ -360,8 +359,7 @@ def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
                 relief = True
             elif x[col] < pt:
                 x[col] = pt
-        pos, _ = cylinder_geometry(p, j, x[j])
-        if pos < 0.0 or pos > p[P_CYL + j * CYL_STRIDE + C_STROKE]:
+        if x[j] < p[P_QLO + j] or x[j] > p[P_QHI + j]:
             contact = True
     return contact, relief
 

@@ -46,10 +46,11 @@ P_QHI = 20  # 3 upper joint limits
 P_PS, P_PT, P_PRELIEF, P_BETA, P_PLAM = 23, 24, 25, 26, 27
 P_WV, P_ZV = 28, 29
 P_FRIC_V = 30  # Coulomb smoothing velocity
-P_ES_K, P_ES_C = 31, 32
+P_ES_K, P_ES_C = 31, 32  # revolute joint stops: N m/rad, N m s/rad
 P_HEAVE_LIMIT = 33
 P_KIN_LAG = 34
-P_CYL = 35  # start of the three cylinder blocks
+P_ES_KP, P_ES_CP = 35, 36  # prismatic joint stop: N/m, N s/m
+P_CYL = 37  # start of the three cylinder blocks
 CYL_STRIDE = 16
 # offsets inside one cylinder block
 C_AA, C_AB, C_PINA, C_PINB, C_TH0, C_LCLOSED, C_STROKE = 0, 1, 2, 3, 4, 5, 6
@@ -94,7 +95,9 @@ def pack_params(rig: RigParams) -> np.ndarray:
     p[P_BETA], p[P_PLAM] = hyd.bulk_modulus, hyd.laminar_pressure
     p[P_WV], p[P_ZV] = rig.valve.natural_frequency, rig.valve.damping_ratio
     p[P_FRIC_V] = rig.friction.coulomb_velocity
-    p[P_ES_K], p[P_ES_C] = rig.end_stops.stiffness, rig.end_stops.damping
+    stops = rig.end_stops
+    p[P_ES_K], p[P_ES_C] = stops.revolute_stiffness, stops.revolute_damping
+    p[P_ES_KP], p[P_ES_CP] = stops.prismatic_stiffness, stops.prismatic_damping
     p[P_HEAVE_LIMIT] = rig.platform.heave_limit
     p[P_KIN_LAG] = rig.kinematic.velocity_lag
     for j, cyl in enumerate(rig.cylinders.as_list()):

@@ -1,0 +1,171 @@
+"""The vector env: ``gym.make_vec`` returns :class:`HeaveCraneVectorEnv`, whose row i is a
+single :class:`HeaveCraneEnv` seeded ``s + i`` step for step, through episode ends and
+Gymnasium's next-step autoreset (SB3's VecEnv adapter is a later issue, not tested here)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import heave_gym  # noqa: F401  (registers the ids)
+from heave_gym.envs import HeaveCraneVectorEnv
+from heave_gym.model.simulator import PARALLEL_MIN_ROWS
+
+# info keys compared row by row (the reward terms are compared term by term)
+KEY_INFOS = (
+    "time",
+    "tool_point",
+    "tool_point_ref",
+    "tool_point_error",
+    "pendulum_angle",
+    "pendulum_rate",
+    "platform_heave",
+    "q",
+    "qd",
+    "pressures",
+    "valve",
+    "cost",
+    "action_clipped",
+)
+
+
+def _make_vec(env_id: str, n: int, **kwargs: Any) -> HeaveCraneVectorEnv:
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    assert isinstance(venv, HeaveCraneVectorEnv)
+    return venv
+
+
+def _check_row_info(vinfo: dict[str, Any], row: int, info: dict[str, Any], where: str) -> None:
+    for key in KEY_INFOS:
+        assert vinfo[f"_{key}"][row], f"{where}: mask _{key}"
+        np.testing.assert_array_equal(vinfo[key][row], info[key], err_msg=f"{where}: {key}")
+    for name, value in info["reward_terms"].items():
+        assert vinfo["reward_terms"][name][row] == value, f"{where}: reward_terms.{name}"
+
+
+def _compare(env_id: str, n: int, n_steps: int, seed: int, **kwargs: Any) -> tuple[int, int, int]:
+    """Run a vector env and n single envs side by side; return (terminations, truncations,
+    autoresets) seen. Every step is compared exactly."""
+    venv = _make_vec(env_id, n, **kwargs)
+    envs = [gym.make(env_id, **kwargs) for _ in range(n)]
+    space = venv.observation_space
+    vobs, vinfo = venv.reset(seed=seed)
+    assert vobs in space
+    for i, env in enumerate(envs):
+        obs, info = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(vobs[i], obs, err_msg=f"reset row {i}")
+        _check_row_info(vinfo, i, info, f"reset row {i}")
+    rng = np.random.default_rng(seed)
+    done = np.zeros(n, dtype=bool)
+    counts = np.zeros(3, dtype=int)
+    for t in range(n_steps):
+        actions = rng.uniform(-0.4, 0.4, venv.action_space.shape).astype(np.float32)
+        actions[rng.random(n) < 0.05] *= 4.0  # now and then an out-of-box action
+        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
+        assert vobs in space, f"step {t}"
+        assert vobs.dtype == np.float32 and vobs.shape == (
+            n,
+            venv.single_observation_space.shape[0],
+        )
+        assert vrew.dtype == np.float64 and vrew.shape == (n,)
+        assert vterm.dtype == np.bool_ and vtrunc.dtype == np.bool_
+        for i, env in enumerate(envs):
+            where = f"step {t} row {i}"
+            if done[i]:
+                # next-step autoreset: the row restarts (its action ignored), reward 0; the
+                # single env continues its own generator as the row does
+                obs, info = env.reset()
+                reward, terminated, truncated = 0.0, False, False
+                assert vinfo["time"][i] == 0.0, where
+                counts[2] += 1
+            else:
+                obs, reward, terminated, truncated, info = env.step(actions[i])
+                assert vinfo["n_actions_clipped"][i] == info["n_actions_clipped"], where
+            np.testing.assert_array_equal(vobs[i], obs, err_msg=where)
+            assert vrew[i] == reward, where
+            assert vterm[i] == terminated and vtrunc[i] == truncated, where
+            _check_row_info(vinfo, i, info, where)
+            done[i] = terminated or truncated
+            counts[0] += terminated
+            counts[1] += truncated
+    venv.close()
+    venv.close()
+    for env in envs:
+        env.close()
+    return int(counts[0]), int(counts[1]), int(counts[2])
+
+
+def test_make_vec_returns_the_vector_env() -> None:
+    venv = _make_vec("HeaveCrane-ScenarioC-v0", 3)
+    single = gym.make("HeaveCrane-ScenarioC-v0")
+    assert venv.num_envs == 3
+    assert venv.single_observation_space == single.observation_space
+    assert venv.single_action_space == single.action_space
+    assert venv.observation_space.shape == (3, *single.observation_space.shape)
+    assert venv.action_space.shape == (3, *single.action_space.shape)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    # the registered limit is passed through (1500 steps of 20 ms = the 30 s duration)
+    assert venv.task.max_steps == 1500
+    venv.close()
+
+
+@pytest.mark.parametrize("model", ["hydraulic", "kinematic"])
+def test_rows_match_single_envs_through_terminations(model: str) -> None:
+    # a tight error limit on scenario C ends episodes every few dozen steps
+    terminated, _, autoresets = _compare(
+        "HeaveCrane-ScenarioC-v0", 4, 300, seed=10, model=model, max_tool_point_error=0.08
+    )
+    assert terminated >= 4 and autoresets >= 4
+
+
+def test_rows_match_single_envs_through_truncation() -> None:
+    # scenario A at 10 Hz is 200 steps long
+    terminated, truncated, autoresets = _compare(
+        "HeaveCrane-ScenarioA-v0", 3, 260, seed=0, model="kinematic", control_hz=10
+    )
+    assert terminated == 0
+    assert truncated == 3 and autoresets == 3
+
+
+def test_rows_match_single_envs_on_the_threaded_kernel() -> None:
+    n = PARALLEL_MIN_ROWS
+    terminated, _, autoresets = _compare(
+        "HeaveCrane-SeaState-v0",
+        n,
+        200,
+        seed=100,
+        model="kinematic",
+        action_mode="joint_velocity",
+        max_tool_point_error=0.1,
+    )
+    assert terminated >= 1 and autoresets >= 1
+
+
+def test_reset_seeds() -> None:
+    venv = _make_vec("HeaveCrane-SeaState-v0", 3, model="kinematic")
+    by_int, _ = venv.reset(seed=5)
+    by_list, _ = venv.reset(seed=[5, 6, 7])
+    np.testing.assert_array_equal(by_int, by_list)
+    mixed, _ = venv.reset(seed=[5, None, 7])
+    np.testing.assert_array_equal(mixed[[0, 2]], by_int[[0, 2]])
+    assert not np.array_equal(mixed[1], by_int[1])  # row 1 continued its generator
+    with pytest.raises(ValueError, match="one seed per sub-environment"):
+        venv.reset(seed=[1, 2])
+    venv.close()
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        HeaveCraneVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="render_mode"):
+        HeaveCraneVectorEnv(num_envs=2, render_mode="rgb_array")
+    venv = HeaveCraneVectorEnv(num_envs=2, model="kinematic")
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action of shape \(2, 3\)"):
+        venv.step(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    venv.close()
