@@ -46,7 +46,7 @@ from heave_gym.model.hydraulics import (
     quasi_static_actuator,
     valve_flows,
 )
-from heave_gym.model.kinematics import jacobian, jdot_qdot
+from heave_gym.model.kinematics import jacobian_trig, jdot_qdot_trig
 from heave_gym.model.layout import (
     N_STATE,
     P_BC,
@@ -112,26 +112,26 @@ __all__ = [
 ]
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def gravity_load_trig(
+    p: np.ndarray, c1: float, s12: float, c12: float, q3: float, g_eff: float
+) -> tuple[float, float, float]:
+    """:func:`gravity_load` given cos q1 and sin/cos of q1 − q2."""
+    L1 = p[P_L1]
+    L2 = p[P_L2]
+    m2, m3, mc = p[P_M2], p[P_M3], p[P_MC]
+    outer = m2 * p[P_COM2] + m3 * (L2 + q3 - p[P_COM3TIP]) + mc * (L2 + q3)
+    g1 = p[P_M1] * p[P_COM1] * c1 + (m2 + m3 + mc) * L1 * c1 + outer * c12
+    return g1 * g_eff, -outer * c12 * g_eff, (m3 + mc) * s12 * g_eff
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def gravity_load(p: np.ndarray, q1: float, q2: float, q3: float, g_eff: float) -> tuple:
     """Static generalized gravity forces G_j g_eff on joints 1–3 (N m, N m, N).
 
     Includes the hanging payload, whose weight acts at the tool point.
     """
-    L1 = p[P_L1]
-    L2 = p[P_L2]
-    c1 = math.cos(q1)
-    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
-    m2, m3, mc = p[P_M2], p[P_M3], p[P_MC]
-    d2 = p[P_COM2]
-    d3 = L2 + q3 - p[P_COM3TIP]
-    reach = L2 + q3
-    g1 = (
-        p[P_M1] * p[P_COM1] * c1 + (m2 + m3 + mc) * L1 * c1 + (m2 * d2 + m3 * d3 + mc * reach) * c12
-    )
-    g2 = -(m2 * d2 + m3 * d3 + mc * reach) * c12
-    g3 = (m3 + mc) * s12
-    return g1 * g_eff, g2 * g_eff, g3 * g_eff
+    return gravity_load_trig(p, math.cos(q1), math.sin(q1 - q2), math.cos(q1 - q2), q3, g_eff)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -186,21 +186,24 @@ def _hydraulic_rates(
     return power
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _kinematic_rates(
-    p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, dx: np.ndarray, aux: np.ndarray
-) -> float:
-    """Fill ``dx`` with the kinematic tier's rates and ``aux`` with its quasi-static pressures
-    (p_A then p_B, 6 entries); return the supply power (W)."""
-    g_eff = p[P_G] + zdd
-    q1, q2, q3 = x[0], x[1], x[2]
-    loads = gravity_load(p, q1, q2, q3, g_eff)
-    wv = p[P_WV]
-    zv = p[P_ZV]
-    lag = p[P_KIN_LAG]
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _kinematic_actuators(
+    p: np.ndarray, x: np.ndarray, zdd: float, s1: float, c1: float, s2: float, c2: float,
+    targets: np.ndarray, aux: np.ndarray,
+) -> float:  # fmt: skip
+    """Quasi-static joint-velocity targets (3) and pressures ``aux`` (p_A then p_B) of the
+    kinematic tier; returns the supply power (W)."""
+    s12 = s1 * c2 - c1 * s2
+    c12 = c1 * c2 + s1 * s2
+    loads = gravity_load_trig(p, c1, s12, c12, x[2], p[P_G] + zdd)
     power = 0.0
     for j in range(3):
-        _, arm = cylinder_geometry(p, j, x[j])
+        if j == 0:
+            _, arm = cylinder_geometry_trig(p, 0, x[0], s1, c1)
+        elif j == 1:
+            _, arm = cylinder_geometry_trig(p, 1, x[1], s2, c2)
+        else:
+            arm = 1.0
         vel, p_a, p_b, flow = quasi_static_actuator(p, j, x[S_U + j], loads[j] / arm)
         aux[j] = p_a
         aux[3 + j] = p_b
@@ -209,16 +212,39 @@ def _kinematic_rates(
         # joint limits are hard in this tier: the valve cannot drive past them
         if (x[j] <= p[P_QLO + j] and target < 0.0) or (x[j] >= p[P_QHI + j] and target > 0.0):
             target = 0.0
+        targets[j] = target
+    return power
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _kinematic_rates(
+    p: np.ndarray, x: np.ndarray, cmd: np.ndarray, zdd: float, dx: np.ndarray, aux: np.ndarray
+) -> float:
+    """Fill ``dx`` with the kinematic tier's rates and ``aux`` with its quasi-static pressures
+    (p_A then p_B, 6 entries); return the supply power (W)."""
+    g_eff = p[P_G] + zdd
+    s1, c1 = math.sin(x[0]), math.cos(x[0])
+    s2, c2 = math.sin(x[1]), math.cos(x[1])
+    s12 = s1 * c2 - c1 * s2
+    c12 = c1 * c2 + s1 * s2
+    targets = dx[S_PA : S_PA + 3]  # scratch: the pressure rates are zero in this tier
+    power = _kinematic_actuators(p, x, zdd, s1, c1, s2, c2, targets, aux)
+    wv = p[P_WV]
+    zv = p[P_ZV]
+    lag = p[P_KIN_LAG]
+    for j in range(3):
         dx[j] = x[S_QD + j]
-        dx[S_QD + j] = (target - x[S_QD + j]) / lag
-        dx[S_PA + j] = 0.0
-        dx[S_PB + j] = 0.0
+        dx[S_QD + j] = (targets[j] - x[S_QD + j]) / lag
         ud = x[S_UD + j]
         dx[S_U + j] = ud
         dx[S_UD + j] = wv * wv * (cmd[j] - x[S_U + j]) - 2.0 * zv * wv * ud
+    for j in range(6):
+        dx[S_PA + j] = 0.0
     # eq. 24 driven by the crane's tool-point acceleration ẍ_P = J q̈ + J̇ q̇ (frame L)
-    j11, j12, j13, j21, j22, j23 = jacobian(q1, q2, q3, p[P_L1], p[P_L2])
-    b1, b2 = jdot_qdot(q1, q2, q3, x[S_QD], x[S_QD + 1], x[S_QD + 2], p[P_L1], p[P_L2])
+    L1 = p[P_L1]
+    L2 = p[P_L2]
+    j11, j12, j13, j21, j22, j23 = jacobian_trig(s1, c1, s12, c12, x[2], L1, L2)
+    b1, b2 = jdot_qdot_trig(s1, c1, s12, c12, x[2], x[S_QD], x[S_QD + 1], x[S_QD + 2], L1, L2)
     a1 = j11 * dx[S_QD] + j12 * dx[S_QD + 1] + j13 * dx[S_QD + 2] + b1
     a2 = j21 * dx[S_QD] + j22 * dx[S_QD + 1] + j23 * dx[S_QD + 2] + b2
     mc = p[P_MC]
@@ -442,7 +468,9 @@ def _advance_row(
         energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
         if tier == TIER_KINEMATIC:
             # quasi-static pressures belong to the state at the end of the sub-step
-            _kinematic_rates(p, x, cmd, z1, k1, aux)
+            _kinematic_actuators(
+                p, x, z1, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), k1, aux
+            )
         contact, relief = _project(p, x, tier, aux)
         n_contact += contact
         n_relief += relief

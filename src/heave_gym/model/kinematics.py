@@ -21,7 +21,9 @@ __all__ = [
     "forward",
     "jacobian",
     "jacobian_array",
+    "jacobian_trig",
     "jdot_qdot",
+    "jdot_qdot_trig",
     "tool_point_velocity",
     "tool_point_velocity_batch",
 ]
@@ -39,13 +41,11 @@ def forward(q1: float, q2: float, q3: float, L1: float, L2: float) -> tuple[floa
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def jacobian(
-    q1: float, q2: float, q3: float, L1: float, L2: float
+def jacobian_trig(
+    s1: float, c1: float, s12: float, c12: float, q3: float, L1: float, L2: float
 ) -> tuple[float, float, float, float, float, float]:
-    """Entries (J11, J12, J13, J21, J22, J23) of J = ∂x_P/∂q, eq. 6 (m/rad and -)."""
+    """:func:`jacobian` given sin/cos of q1 and of φ = q1 − q2 (the kernel shares them)."""
     reach = L2 + q3
-    s1, c1 = math.sin(q1), math.cos(q1)
-    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
     return (
         -L1 * s1 - reach * s12,
         reach * s12,
@@ -53,6 +53,38 @@ def jacobian(
         L1 * c1 + reach * c12,
         -reach * c12,
         s12,
+    )
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def jacobian(
+    q1: float, q2: float, q3: float, L1: float, L2: float
+) -> tuple[float, float, float, float, float, float]:
+    """Entries (J11, J12, J13, J21, J22, J23) of J = ∂x_P/∂q, eq. 6 (m/rad and -)."""
+    return jacobian_trig(
+        math.sin(q1), math.cos(q1), math.sin(q1 - q2), math.cos(q1 - q2), q3, L1, L2
+    )
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def jdot_qdot_trig(
+    s1: float,
+    c1: float,
+    s12: float,
+    c12: float,
+    q3: float,
+    qd1: float,
+    qd2: float,
+    qd3: float,
+    L1: float,
+    L2: float,
+) -> tuple[float, float]:
+    """:func:`jdot_qdot` given sin/cos of q1 and of φ = q1 − q2."""
+    reach = L2 + q3
+    phid = qd1 - qd2
+    return (
+        -L1 * c1 * qd1 * qd1 - reach * c12 * phid * phid - 2.0 * s12 * phid * qd3,
+        -L1 * s1 * qd1 * qd1 - reach * s12 * phid * phid + 2.0 * c12 * phid * qd3,
     )
 
 
@@ -71,13 +103,8 @@ def jdot_qdot(
 
     ẍ_P = J q̈ + J̇ q̇, with φ = q1 − q2 the absolute angle of links 2 and 3.
     """
-    reach = L2 + q3
-    s1, c1 = math.sin(q1), math.cos(q1)
-    s12, c12 = math.sin(q1 - q2), math.cos(q1 - q2)
-    phid = qd1 - qd2
-    return (
-        -L1 * c1 * qd1 * qd1 - reach * c12 * phid * phid - 2.0 * s12 * phid * qd3,
-        -L1 * s1 * qd1 * qd1 - reach * s12 * phid * phid + 2.0 * c12 * phid * qd3,
+    return jdot_qdot_trig(
+        math.sin(q1), math.cos(q1), math.sin(q1 - q2), math.cos(q1 - q2), q3, qd1, qd2, qd3, L1, L2
     )
 
 
