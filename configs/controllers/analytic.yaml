@@ -3,14 +3,25 @@
 # + PID) are in servo.yaml, shared with the env's inner loops. SI units.
 
 tracking:                     # ẋ_cmd = ẋ_ref + K_p (x_ref − x) + K_d (ẋ_ref − ẋ)
-  kp: 3.0                     # 1/s: 0.5 Hz position bandwidth, below the payload's 0.79 Hz so
-                              # the position loop does not fight the pendulum damping
+  kp: 2.0                     # 1/s: 0.32 Hz position bandwidth, well below the payload's 0.79 Hz
+                              # so the position loop does not fight the pendulum damping (3.0
+                              # measured worse on scenarios A and C)
   kd: 0.0                     # -: off; the tool-point velocity from encoders is noisy
 
 lqr:                          # eq. 27–32, Bryson's rule: Q = diag(1/q4_max², 1/q4d_max²), R = 1/a_max²
-  angle_max: 0.1              # rad: acceptable payload angle
-  rate_max: 0.5               # rad/s: acceptable payload rate
+  angle_max: 1.0              # rad: acceptable payload angle. With 0.1 rad / 0.5 rad/s the gain
+  rate_max: 1.0               # rad/s: acceptable payload rate     on the angle integrates the
+                              # IMU's angle bias into a 0.1 m offset; these give K ≈ [-0.05,
+                              # -0.99] (mostly rate damping), which settles scenario A in 3.7 s
   accel_max: 1.0              # m/s²: acceptable horizontal tool-point acceleration
+  filter_hz: 1.5              # Hz, first-order low-pass on the measured angle and rate (beyond
+                              # the paper): the hinge couples tool-point acceleration straight
+                              # into q̈4, so unfiltered the LQR closes a ~12 Hz loop through the
+                              # oil-spring mode. Above the 0.79 Hz swing, a decade below 11 Hz.
+                              # null: the paper's unfiltered law.
+  washout_time: 2.0           # s, leak of the integrated LQR velocity, v̇ = i_ss − v/τ (beyond
+                              # the paper): eq. 32's pure integral holds any offset v/K_p when the
+                              # payload is at rest. null: the paper's pure integral.
   velocity_limit: 0.3         # m/s: the integrated LQR term ∫ i_ss dt is held within ±this,
                               # the tool-point speed the crane can give (anti-windup)
 

@@ -391,13 +391,16 @@ class TrackingGains(_Frozen):
 
 
 class LQRWeights(_Frozen):
-    """Bryson's-rule scales of the pendulum LQR: angle (rad), rate (rad/s), input (m/s²), and the
-    bound on the integrated LQR velocity (m/s)."""
+    """Bryson's-rule scales of the pendulum LQR: angle (rad), rate (rad/s), input (m/s²); the
+    bound on the integrated LQR velocity (m/s); the low-pass cut-off on the measured payload
+    signals (Hz) and the leak time of the integral (s), each None for the paper's law."""
 
     angle_max: Positive
     rate_max: Positive
     accel_max: Positive
     velocity_limit: Positive
+    filter_hz: Positive | None = None
+    washout_time: Positive | None = None
 
 
 class AnalyticParams(_Frozen):

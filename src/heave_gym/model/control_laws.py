@@ -12,10 +12,17 @@ horizontal tool-point acceleration i = ẍ_P1,
 
 the gain K minimises J = ∫ (xᵀ Q x + R i²) dt, and i_ss = −K x is integrated into the
 horizontal velocity command: ẋ_cmd,1 += ∫ i_ss dt (eq. 32).
+
+Two additions beyond the paper, each set in ``analytic.yaml`` and switched off by ``null``:
+a first-order low-pass (``lqr.filter_hz``) on the measured angle and rate, without which the
+LQR closes a ~12 Hz loop through the hinge coupling and the crane's oil-spring mode, and a leak
+(``lqr.washout_time``, v̇ = i_ss − v/τ) of the integral, which otherwise holds any offset v/K_p
+and integrates the IMU's angle bias.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -121,10 +128,26 @@ class ToolPointLaw:
         self.control_period = control_period
         self.compensation = compensation
         self.lqr_velocity = np.zeros(n)
+        lqr = analytic.lqr
+        # first-order low-pass of the measured angle and rate (1 = unfiltered)
+        self.filter_gain = (
+            1.0 - math.exp(-2.0 * math.pi * lqr.filter_hz * control_period)
+            if lqr.filter_hz is not None
+            else 1.0
+        )
+        # leak of the integral per period, v̇ = i_ss − v/τ (1 = pure integral, eq. 32)
+        self.washout = (
+            math.exp(-control_period / lqr.washout_time) if lqr.washout_time is not None else 1.0
+        )
+        self.filtered = np.zeros((n, 2))
+        self.fresh = np.ones(n, dtype=bool)
 
     def reset(self, rows: np.ndarray | slice | None = None) -> None:
-        """Zero the LQR integral of ``rows`` (all when None)."""
-        self.lqr_velocity[slice(None) if rows is None else rows] = 0.0
+        """Zero the LQR integral and the filter of ``rows`` (all when None)."""
+        index = slice(None) if rows is None else rows
+        self.lqr_velocity[index] = 0.0
+        self.filtered[index] = 0.0
+        self.fresh[index] = True
 
     def __call__(
         self,
@@ -141,10 +164,15 @@ class ToolPointLaw:
         """
         command = xd_ref + self.kp * (x_ref - x) + self.kd * (xd_ref - xd)
         if self.compensation:
+            measured = np.stack([q4, q4d], axis=1)
+            self.filtered[self.fresh] = measured[self.fresh]
+            self.fresh[:] = False
+            self.filtered += self.filter_gain * (measured - self.filtered)
+            q4, q4d = self.filtered[:, 0], self.filtered[:, 1]
             k = self.design.K[0]
             accel = -(k[0] * q4 + k[1] * q4d)
             self.lqr_velocity = np.clip(
-                self.lqr_velocity + accel * self.control_period,
+                self.washout * self.lqr_velocity + accel * self.control_period,
                 -self.velocity_limit,
                 self.velocity_limit,
             )

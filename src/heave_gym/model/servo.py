@@ -7,6 +7,8 @@ there is one implementation of each layer (DESIGN.md §4, layers 3–4).
 * :func:`resolve_redundancy`: q̇ = J_W† ẋ + (I − J_W† J) q̇0 (eq. 12), J_W† = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹
   (eq. 11), W_i = 1/(v_i^U − v_i^L)² (eq. 10), q̇0 = −k_h ∂h/∂q with h of eq. 14 (descending h
   keeps the joints away from their limits; eq. 13 prints the gradient without the minus sign).
+  The gradient is taken in the metric W (q̇0 = −k_h W⁻¹ ∂h/∂q), so the self-motion descends h
+  everywhere; the plain gradient does not under the W-weighted projector.
 * :func:`valve_feedforward`: eq. 19 with Δp by eq. 18 from the measured pressures.
 * :func:`servo_opening`: feed-forward plus a PID on the cylinder-velocity error, saturated to
   |u| ≤ 1 with conditional-integration anti-windup.
@@ -142,9 +144,12 @@ def resolve_redundancy(
     w3 = (2.0 * gains[G_VLIM + 2]) ** 2
     weighted_pseudo_inverse(j11, j12, j13, j21, j22, j23, w1, w2, w3, pinv)
     kh = gains[G_KH]
-    g1 = -kh * limit_cost_gradient(p, 0, q[0])
-    g2 = -kh * limit_cost_gradient(p, 1, q[1])
-    g3 = -kh * limit_cost_gradient(p, 2, q[2])
+    # q̇0 = −k_h W⁻¹ ∂h/∂q: the gradient in the metric W that the pseudo-inverse uses, so the
+    # projected self-motion (I − J_W† J) q̇0 descends h everywhere (the Euclidean gradient
+    # projected by the W-weighted projector raises h in about 15 % of the joint box)
+    g1 = -kh * w1 * limit_cost_gradient(p, 0, q[0])
+    g2 = -kh * w2 * limit_cost_gradient(p, 1, q[1])
+    g3 = -kh * w3 * limit_cost_gradient(p, 2, q[2])
     # task-space velocity that q̇0 would produce, removed again through J_W†
     e1 = xd1 - (j11 * g1 + j12 * g2 + j13 * g3)
     e2 = xd2 - (j21 * g1 + j22 * g2 + j23 * g3)
