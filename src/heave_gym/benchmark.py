@@ -291,7 +291,11 @@ def _save_series(path: Path, episode: Episode) -> None:
         tool_point=episode.tool_point,
         tool_point_ref=episode.tool_point_ref,
         pendulum_angle=episode.pendulum_angle,
-        platform_heave=getattr(episode, "platform_heave", np.zeros_like(episode.time)),
+        platform_heave=(
+            episode.platform_heave
+            if episode.platform_heave is not None
+            else np.zeros_like(episode.time)
+        ),
         valve=episode.valve,
     )
     write_atomic(path, buffer.getvalue())
