@@ -27,7 +27,7 @@ pid:                          # on the cylinder-velocity error (m/s) -> spool op
   # s/m oscillates, and even kp = 0.5 s/m with ki = 20 1/m lets an 11 Hz cycle grow (1.3x in 3 s
   # at the nominal rig, 21x at the randomisation corner β = 1e9 Pa, flow x1.1, friction x0.5),
   # while kp = 0, ki = 5 1/m decays (0.03x, worst corner 0.21x). The integral alone acts as a
-  # slow position loop, K_v = K_i·Q_N/A_A ≈ 0.4 1/s on the boom.
+  # slow position loop, K_v = K_i·Q_N/A_A ≈ 0.33 1/s on the boom, 0.41 on the knuckle.
   kp: [0.0, 0.0, 0.0]         # s/m
   ki: [5.0, 5.0, 5.0]         # 1/m
   kd: [0.0, 0.0, 0.0]         # s²/m: off; differentiating the velocity would excite the oil spring

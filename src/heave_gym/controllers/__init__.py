@@ -1,0 +1,11 @@
+"""Controllers that act on a heave_gym environment through its observations.
+
+:class:`AnalyticController` is the source paper's controller (DESIGN.md §4) with the
+Stable-Baselines3 ``predict()`` interface, so one evaluator serves it and the RL agents.
+"""
+
+from __future__ import annotations
+
+from heave_gym.controllers.analytic import VALVE_MODE_PID, AnalyticController
+
+__all__ = ["VALVE_MODE_PID", "AnalyticController"]
