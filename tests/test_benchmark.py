@@ -192,3 +192,26 @@ def test_ray_executor_matches_local(finished: tuple[Path, dict], tmp_path: Path)
     config = benchmark.BenchmarkConfig((SCENARIO,), POLICIES, SEEDS)
     results = benchmark.run_benchmark(config, tmp_path / "ray", executor="ray")
     assert results["cells"] == finished[1]["cells"]
+
+
+def test_learning_curves_from_training_logs(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    rows = ["time/total_timesteps,rollout/ep_rew_mean,eval/mean_reward,eval/analytic_mean_reward"]
+    rows += [f"{k * 1000},{k * 10.0},{'' if k % 2 else k * 12.0},{'' if k % 2 else 900.0}"
+             for k in range(1, 11)]  # fmt: skip
+    (run / "progress.csv").write_text("\n".join(rows) + "\n")
+    columns = benchmark.read_progress(run)
+    assert columns["rollout/ep_rew_mean"][-1] == 100.0
+    assert np.isnan(columns["eval/mean_reward"][0])
+    config = benchmark.BenchmarkConfig((SCENARIO,), ("none",), (11,))
+    out = tmp_path / "out"
+    benchmark.run_benchmark(config, out, training_logs=[run])
+    assert (out / "learning_curves.png").is_file()
+    assert "learning_curves.png" in (out / "report.md").read_text()
+
+
+def test_bad_training_log_stops_before_rollouts(tmp_path: Path) -> None:
+    result = _run(tmp_path / "out", "--training-logs", str(tmp_path / "missing"))
+    assert result.returncode == 2 and "no progress.csv" in result.stderr
+    assert not (tmp_path / "out").exists()

@@ -322,10 +322,13 @@ def run_benchmark(
     address: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     command: Sequence[str] | None = None,
+    training_logs: Sequence[Path] = (),
 ) -> dict[str, Any]:
     """Run every cell not yet in ``out`` and write the results and the report.
 
-    Returns the results document (also written to ``out/results.json``).
+    ``training_logs`` are training run folders (``agents/train.py --out``) whose SB3
+    ``progress.csv`` is drawn as learning curves. Returns the results document (also written
+    to ``out/results.json``).
     """
     out = Path(out)
     validate(config, out)
@@ -362,6 +365,8 @@ def run_benchmark(
     write_atomic(out / "results.json", json.dumps(_json_ready(results), indent=1).encode())
     write_atomic(out / "results.csv", _csv(records).encode())
     plots = _plots(config, records, out)
+    if training_logs:
+        plots += _learning_curves(training_logs, out)
     write_atomic(out / "report.md", _report(config, results, plots).encode())
     return results
 
@@ -539,7 +544,7 @@ def _report(config: BenchmarkConfig, results: dict[str, Any], plots: list[str]) 
         for plot in plots:
             if f"_{scenario}." in plot:
                 lines += [f"![{plot}]({plot})", ""]
-    others = [p for p in plots if p.startswith("bars_")]
+    others = [p for p in plots if p.startswith(("bars_", "learning_"))]
     for plot in others:
         lines += [f"![{plot}]({plot})", ""]
     return "\n".join(lines)
@@ -626,6 +631,71 @@ def _plots(config: BenchmarkConfig, records: list[dict[str, Any]], out: Path) ->
     return names
 
 
+def read_progress(run: Path) -> dict[str, np.ndarray]:
+    """Columns of an SB3 ``progress.csv`` in training run folder ``run`` (NaN where empty)."""
+    path = run / "progress.csv" if run.is_dir() else run
+    if not path.is_file():
+        raise BenchmarkError(f"--training-logs {str(run)!r}: no progress.csv found")
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        raise BenchmarkError(f"--training-logs {str(run)!r}: progress.csv has no rows")
+    columns: dict[str, np.ndarray] = {}
+    for key in rows[0]:
+        values = []
+        for row in rows:
+            try:
+                values.append(float(row[key]))
+            except (TypeError, ValueError):
+                values.append(math.nan)
+        columns[key] = np.array(values)
+    return columns
+
+
+LEARNING_CURVES = (
+    ("eval/mean_reward", "evaluation return (agent)"),
+    ("eval/analytic_mean_reward", "evaluation return (analytic, same seeds)"),
+    ("rollout/ep_rew_mean", "training episode return"),
+)
+
+
+def _learning_curves(runs: Sequence[Path], out: Path) -> list[str]:
+    """One PNG of the learning curves in ``runs``' progress.csv files."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axis = plt.subplots(figsize=(9, 4.5))
+    drew = False
+    for run in runs:
+        columns = read_progress(Path(run))
+        steps = columns.get("time/total_timesteps")
+        if steps is None:
+            continue
+        for key, label in LEARNING_CURVES:
+            values = columns.get(key)
+            if values is None:
+                continue
+            keep = np.isfinite(values) & np.isfinite(steps)
+            if keep.any():
+                style = "--" if "analytic" in key else "-"
+                axis.plot(steps[keep], values[keep], style, label=f"{Path(run).name}: {label}")
+                drew = True
+    if not drew:
+        plt.close(fig)
+        return []
+    axis.set_xlabel("environment steps")
+    axis.set_ylabel("episode return")
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7)
+    fig.tight_layout()
+    name = "learning_curves.png"
+    _save_figure(fig, out / name)
+    plt.close(fig)
+    return [name]
+
+
 def _save_figure(fig: Any, path: Path) -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
@@ -657,6 +727,13 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument("--quick", action="store_true", help="one seed only")
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument(
+        "--training-logs",
+        nargs="+",
+        type=Path,
+        default=[],
+        help="training run folders (with SB3 progress.csv) to draw learning curves from",
+    )
     return parser
 
 
@@ -677,7 +754,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = ["heave-gym", "benchmark", *(sys.argv[1:] if argv is None else argv)]
     started = time.perf_counter()
     try:
-        run_benchmark(config, args.out, args.jobs, args.executor, args.address, _progress, command)
+        for run in args.training_logs:
+            read_progress(run)  # a bad log stops the run before any rollout
+        run_benchmark(
+            config,
+            args.out,
+            args.jobs,
+            args.executor,
+            args.address,
+            _progress,
+            command,
+            args.training_logs,
+        )
     except BenchmarkError as error:
         print(f"heave-gym benchmark: {error}", file=sys.stderr)
         return 2
