@@ -72,6 +72,20 @@ ACTION_MODES = ("toolpoint_velocity", "joint_velocity", "valve", "residual")
 MODEL_TIERS = ("hydraulic", "kinematic")
 OBSERVATION_BOUND = 5.0  # the observation Box is [-5, 5]; values are clipped into it
 PHYSICS_RATE = 1000.0  # Hz: RK4 sub-steps per second (benchmarks/stiffness.py)
+# info key, first column in the truth array, width
+TRUTH_FIELDS = (
+    ("time", T_TIME, 1),
+    ("tool_point", T_TOOL, 2),
+    ("tool_point_ref", T_REF, 2),
+    ("tool_point_error", T_ERROR, 1),
+    ("pendulum_angle", T_Q4, 1),
+    ("pendulum_rate", T_Q4D, 1),
+    ("platform_heave", T_HEAVE, 1),
+    ("q", T_Q, 4),
+    ("qd", T_QD, 4),
+    ("pressures", T_PRESSURE, 6),
+    ("valve", T_VALVE, 3),
+)
 
 
 @dataclass(frozen=True)
@@ -464,80 +478,51 @@ class CraneTask:
         )
 
     # --- measurements, observations, truth ---------------------------------------------------
+    def _truth_fields(self, rows: int | slice) -> dict[str, Any]:
+        """The true quantities of ``rows`` (one row: floats and small arrays)."""
+        fields: dict[str, Any] = {}
+        for name, start, width in TRUTH_FIELDS:
+            value = self.truth[rows, start : start + width]
+            if width == 1:
+                value = float(value[0]) if isinstance(rows, int) else value[:, 0].copy()
+            else:
+                value = value.copy()
+            fields[name] = value
+        return fields
+
     def true_quantities(self) -> dict[str, np.ndarray]:
         """True (noise-free) values of every row after the last reset or step (copies)."""
-        tr = self.truth
-        return {
-            "time": tr[:, T_TIME].copy(),
-            "tool_point": tr[:, T_TOOL : T_TOOL + 2].copy(),
-            "tool_point_ref": tr[:, T_REF : T_REF + 2].copy(),
-            "tool_point_error": tr[:, T_ERROR].copy(),
-            "pendulum_angle": tr[:, T_Q4].copy(),
-            "pendulum_rate": tr[:, T_Q4D].copy(),
-            "platform_heave": tr[:, T_HEAVE].copy(),
-            "q": tr[:, T_Q : T_Q + 4].copy(),
-            "qd": tr[:, T_QD : T_QD + 4].copy(),
-            "pressures": tr[:, T_PRESSURE : T_PRESSURE + 6].copy(),
-            "valve": tr[:, T_VALVE : T_VALVE + 3].copy(),
-        }
+        return self._truth_fields(slice(None))
 
     def row_info(self, row: int, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
         """The single env's ``info`` for ``row``: true values, reward and cost terms.
 
         ``result`` is the return of :meth:`step`; ``None`` after a reset (zero reward, cost).
         """
-        tr = self.truth[row]
-        info: dict[str, Any] = {
-            "time": float(tr[T_TIME]),
-            "tool_point": tr[T_TOOL : T_TOOL + 2].copy(),
-            "tool_point_ref": tr[T_REF : T_REF + 2].copy(),
-            "tool_point_error": float(tr[T_ERROR]),
-            "pendulum_angle": float(tr[T_Q4]),
-            "pendulum_rate": float(tr[T_Q4D]),
-            "platform_heave": float(tr[T_HEAVE]),
-            "q": tr[T_Q : T_Q + 4].copy(),
-            "qd": tr[T_QD : T_QD + 4].copy(),
-            "pressures": tr[T_PRESSURE : T_PRESSURE + 6].copy(),
-            "valve": tr[T_VALVE : T_VALVE + 3].copy(),
-            "reward_terms": dict(zip(REWARD_TERMS, self.terms[row].tolist(), strict=True)),
-            "cost": float(self.costs[row].sum()),
-            "cost_terms": dict(zip(COST_TERMS, self.costs[row].tolist(), strict=True)),
-            "action_clipped": False,
-            "n_actions_clipped": int(self.clipped_actions[row]),
-            "supply_energy": 0.0,
-        }
-        if result is not None:
-            info["action_clipped"] = bool(result["action_clipped"][row])
-            info["supply_energy"] = float(result["supply_energy"][row])
+        info = self._truth_fields(row)
+        info["reward_terms"] = dict(zip(REWARD_TERMS, self.terms[row].tolist(), strict=True))
+        info["cost"] = float(self.costs[row].sum())
+        info["cost_terms"] = dict(zip(COST_TERMS, self.costs[row].tolist(), strict=True))
+        info["action_clipped"] = False if result is None else bool(result["action_clipped"][row])
+        info["n_actions_clipped"] = int(self.clipped_actions[row])
+        info["supply_energy"] = 0.0 if result is None else float(result["supply_energy"][row])
         return info
 
     def batch_info(self, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
         """The vector env's ``infos``: the same keys as :meth:`row_info`, arrays over rows,
         each with Gymnasium's boolean ``"_key"`` mask."""
         n = self.n
-        tr = self.truth
-        infos: dict[str, Any] = {
-            "time": tr[:, T_TIME].copy(),
-            "tool_point": tr[:, T_TOOL : T_TOOL + 2].copy(),
-            "tool_point_ref": tr[:, T_REF : T_REF + 2].copy(),
-            "tool_point_error": tr[:, T_ERROR].copy(),
-            "pendulum_angle": tr[:, T_Q4].copy(),
-            "pendulum_rate": tr[:, T_Q4D].copy(),
-            "platform_heave": tr[:, T_HEAVE].copy(),
-            "q": tr[:, T_Q : T_Q + 4].copy(),
-            "qd": tr[:, T_QD : T_QD + 4].copy(),
-            "pressures": tr[:, T_PRESSURE : T_PRESSURE + 6].copy(),
-            "valve": tr[:, T_VALVE : T_VALVE + 3].copy(),
-            "reward_terms": {name: self.terms[:, k].copy() for k, name in enumerate(REWARD_TERMS)},
-            "cost": self.costs.sum(axis=1),
-            "cost_terms": {name: self.costs[:, k].copy() for k, name in enumerate(COST_TERMS)},
-            "action_clipped": np.zeros(n, dtype=bool),
-            "n_actions_clipped": self.clipped_actions.copy(),
-            "supply_energy": np.zeros(n),
+        infos = self._truth_fields(slice(None))
+        infos["reward_terms"] = {
+            name: self.terms[:, k].copy() for k, name in enumerate(REWARD_TERMS)
         }
-        if result is not None:
-            infos["action_clipped"] = result["action_clipped"].copy()
-            infos["supply_energy"] = result["supply_energy"].copy()
+        infos["cost"] = self.costs.sum(axis=1)
+        infos["cost_terms"] = {name: self.costs[:, k].copy() for k, name in enumerate(COST_TERMS)}
+        infos["action_clipped"] = (
+            np.zeros(n, dtype=bool) if result is None else result["action_clipped"].copy()
+        )
+        infos["n_actions_clipped"] = self.clipped_actions.copy()
+        infos["supply_energy"] = np.zeros(n) if result is None else result["supply_energy"].copy()
         mask = np.ones(n, dtype=bool)
         for key in list(infos):
             if isinstance(infos[key], dict):
