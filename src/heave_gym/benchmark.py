@@ -98,12 +98,17 @@ class BenchmarkConfig:
     model: str = "hydraulic"
 
     def cells(self) -> list[Cell]:
+        """Every (policy, scenario, seed); a trained agent runs only on its own scenario."""
         return [
             Cell(policy, scenario, seed)
             for scenario in self.scenarios
             for policy in self.policies
+            if agent_scenario(policy) in (None, scenario)
             for seed in self.seeds
         ]
+
+    def policies_on(self, scenario: str) -> list[str]:
+        return [p for p in self.policies if agent_scenario(p) in (None, scenario)]
 
     def fingerprint(self) -> str:
         """Identity of the settings that change a cell's numbers (not which cells run)."""
@@ -136,38 +141,49 @@ def pretrained_agents(directory: Path = PRETRAINED_DIR) -> dict[str, Path]:
     }
 
 
-def _load_sb3(path: Path) -> Any:
-    """An SB3 model from ``path``; the algorithm is read from a sibling metadata.json's
-    ``algo`` or tried in turn (PPO, SAC, TD3, TQC)."""
+def _load_sb3(path: Path) -> tuple[Any, dict[str, Any]]:
+    """An SB3 model from ``path`` and its sibling metadata.json (``{}`` if none)."""
     try:
-        import stable_baselines3 as sb3
+        from heave_gym.sb3 import load_model
     except ImportError as error:
         raise BenchmarkError(
             f"--policies {str(path)!r}: loading a model needs the rl extra "
             '(pip install "heave_gym[rl]")'
         ) from error
-    algorithms: dict[str, Any] = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     try:
-        import sb3_contrib
+        return load_model(path)
+    except Exception as error:  # SB3 raises many types for a foreign file
+        raise BenchmarkError(
+            f"--policies {str(path)!r}: the model file does not load ({error})"
+        ) from None
 
-        algorithms["tqc"] = sb3_contrib.TQC
-    except ImportError:
-        pass
+
+def agent_scenario(policy: str) -> str | None:
+    """The scenario a trained agent was trained on (metadata.json's ``env_id``), else None."""
+    if policy in BUILTIN_POLICIES:
+        return None
+    path = pretrained_agents().get(policy, Path(policy))
     metadata = path.parent / "metadata.json"
-    names = list(algorithms)
-    if metadata.is_file():
-        algo = str(json.loads(metadata.read_text()).get("algo", "")).lower()
-        if algo in algorithms:
-            names = [algo]
-    errors = []
-    for name in names:
-        try:
-            return algorithms[name].load(str(path), device="cpu")
-        except Exception as error:  # SB3 raises many types for a foreign file
-            errors.append(f"{name}: {type(error).__name__}")
-    raise BenchmarkError(
-        f"--policies {str(path)!r}: the model file does not load ({'; '.join(errors)})"
-    )
+    if not metadata.is_file():
+        return None
+    try:
+        env_id = json.loads(metadata.read_text()).get("env_id")
+    except (OSError, json.JSONDecodeError):
+        return None
+    return SCENARIO_OF_ID.get(str(env_id))
+
+
+def agent_env_kwargs(policy: str) -> dict[str, Any]:
+    """The env arguments an agent was trained with (its metadata.json's ``env_kwargs``,
+    without ``scenario``), so it is evaluated in its own action mode; ``{}`` for built-ins."""
+    if policy in BUILTIN_POLICIES:
+        return {}
+    from heave_gym.sb3 import read_metadata
+
+    path = pretrained_agents().get(policy, Path(policy))
+    kwargs = dict(read_metadata(path).get("env_kwargs") or {})
+    kwargs.pop("scenario", None)
+    return kwargs
 
 
 def make_policy(name: str, env: Any) -> Any:
@@ -181,8 +197,8 @@ def make_policy(name: str, env: Any) -> Any:
     if name == "analytic-nocomp":
         return AnalyticController(env, compensation=False)
     agents = pretrained_agents()
-    path = agents.get(name, Path(name))
-    return _load_sb3(path)
+    model, _ = _load_sb3(agents.get(name, Path(name)))
+    return model
 
 
 def validate(config: BenchmarkConfig, out: Path) -> None:
@@ -220,6 +236,9 @@ def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` so that a reader sees the old file or the new, never half."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(handle, 0o666 & ~umask)  # mkstemp's 0600 would hide results from other users
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
@@ -261,7 +280,7 @@ def run_cell(cell: Cell, model: str, out: Path, keep_series: bool) -> dict[str, 
     """Roll out one cell through ``gym.make`` and store its metrics (and series)."""
     import gymnasium as gym
 
-    env = gym.make(env_id_of(cell.scenario), model=model)
+    env = gym.make(env_id_of(cell.scenario), **{**agent_env_kwargs(cell.policy), "model": model})
     try:
         policy = make_policy(cell.policy, env)
         episode = record_episode(env, policy, seed=cell.seed)
@@ -474,7 +493,7 @@ def _results_document(
     summary: dict[str, dict[str, dict[str, dict[str, float]]]] = {}
     for scenario in config.scenarios:
         summary[scenario] = {}
-        for policy in config.policies:
+        for policy in config.policies_on(scenario):
             rows = [r for r in records if r["scenario"] == scenario and r["policy"] == policy]
             summary[scenario][policy] = {
                 name: summarize([float(r[name]) for r in rows]) for name in metric_names
@@ -525,11 +544,11 @@ def _report(config: BenchmarkConfig, results: dict[str, Any], plots: list[str]) 
         table = results["summary"][scenario]
         best: dict[str, float] = {}
         for name, _, _, direction in SUMMARY_METRICS:
-            means = [table[p][name]["mean"] for p in config.policies]
+            means = [table[p][name]["mean"] for p in config.policies_on(scenario)]
             finite = [m for m in means if math.isfinite(m)]
             if finite:
                 best[name] = min(finite) if direction == "min" else max(finite)
-        for policy in config.policies:
+        for policy in config.policies_on(scenario):
             cells = []
             for name, _, scale, _ in SUMMARY_METRICS:
                 stats = table[policy][name]

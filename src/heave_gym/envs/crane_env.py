@@ -107,9 +107,10 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Terminated when |q4| exceeds ``max_pendulum_angle`` (90°) or the global tool-point error
-    exceeds ``max_tool_point_error`` (0.5 m). Truncated at the scenario's duration (the
-    registered ``max_episode_steps`` assumes ``control_hz=50``; the env truncates itself at the
-    duration whatever the rate).
+    exceeds ``max_tool_point_error`` (0.5 m). Truncated at the scenario's duration. The
+    registered ``max_episode_steps`` (Gymnasium's ``TimeLimit``) assumes ``control_hz=50``; with
+    another rate pass ``max_episode_steps=round(duration * control_hz)`` to ``gym.make``, or the
+    time limit cuts the episode at the 50 Hz step count.
 
     ## Arguments
 

@@ -1,0 +1,57 @@
+# PPO hyperparameters for heave_gym, keyed by env id (rl-baselines3-zoo layout: one file per
+# algorithm; plain YAML values, no code). agents/train.py merges the `default:` block with the
+# env id's block key by key (as the zoo's `<<:` merge), then --hyperparams over both.
+# Keys besides PPO's constructor arguments: policy, n_envs (rows of the batched env),
+# n_timesteps (default budget), normalize (VecNormalize, rewards only).
+
+# Source: rl-baselines3-zoo hyperparams/ppo.yml, `HalfCheetahBulletEnv-v0` ("# Tuned", the
+# zoo's pybullet-defaults for continuous control with smooth actuators), adapted:
+# - gSDE exploration (use_sde, sde_sample_freq 4) kept: its noise is held for 4 steps
+#   (80 ms at 50 Hz) instead of being white at the control rate, which a hydraulic crane with an
+#   ≈ 11 Hz oil-spring mode and an action-rate penalty in the reward tolerates better.
+# - normalize: the zoo normalises observations and rewards; here only rewards
+#   (norm_obs false): the env scales every observation to about [-1, 1] already, and an agent
+#   that needs observation statistics could not be evaluated or benchmarked from model.zip.
+# - n_envs 16 as the zoo's; n_steps 512 × 16 rows = 8192 steps (≈ 8 episodes of scenario A)
+#   per update.
+# - n_timesteps 2e6 (the zoo's value too) fits the 30 min budget of a shipped agent on a 2-core
+#   CPU: measured ≈ 1.7e3 steps/s on scenario A, full hydraulic model (agents/README.md), so
+#   ≈ 20 min of training plus the periodic evaluations.
+# Not tuned on this env.
+default:
+  policy: MlpPolicy
+  n_envs: 16
+  n_timesteps: 2000000
+  normalize: {norm_obs: false, norm_reward: true}
+  n_steps: 512
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.9
+  n_epochs: 20
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  learning_rate: 3.0e-5
+  clip_range: 0.4
+  use_sde: true
+  sde_sample_freq: 4
+  policy_kwargs:
+    log_std_init: -2.0
+    ortho_init: false
+    activation_fn: ReLU
+    net_arch: {pi: [256, 256], vf: [256, 256]}
+
+# Scenario A (hold [1, 1] m, payload released from 45°; 20 s = 1000 steps): the default.
+HeaveCrane-ScenarioA-v0: {}
+
+# Scenario B (straight line, 14 s = 700 steps): the default.
+HeaveCrane-ScenarioB-v0: {}
+
+# Scenario C (hold a global point on a 0.15 m, 0.2 Hz heave; 30 s = 1500 steps): the default.
+HeaveCrane-ScenarioC-v0: {}
+
+# SeaState (JONSWAP heave, random payload angle; 60 s = 3000 steps): the default, but
+# n_steps 1024 (the zoo's LunarLanderContinuous-v3 value) so that an update still sees
+# ≈ 5 episodes of these longer, more varied ones.
+HeaveCrane-SeaState-v0:
+  n_steps: 1024

@@ -1,0 +1,49 @@
+# TQC (sb3-contrib) hyperparameters for heave_gym, keyed by env id (rl-baselines3-zoo layout:
+# one file per algorithm; plain YAML values, no code). agents/train.py merges the `default:`
+# block with the env id's block key by key (as the zoo's `<<:` merge), then --hyperparams.
+# Keys besides TQC's constructor arguments: policy, n_envs (rows of the batched env),
+# n_timesteps (default budget).
+
+# Source: rl-baselines3-zoo hyperparams/tqc.yml, `HalfCheetahBulletEnv-v0` ("# Tuned"),
+# adapted:
+# - gamma 0.99 instead of 0.98: a horizon of 100 steps (2 s at 50 Hz) spans more than one
+#   payload swing (1.27 s).
+# - n_envs 4 (the zoo: 1) with train_freq 16 and gradient_steps 64: 64 gradient steps every
+#   64 transitions, the zoo's train_freq 64 / gradient_steps 64 with one env.
+# - no TimeFeatureWrapper (the zoo's env_wrapper): the observation holds the reference and
+#   its rate already, and the reward does not depend on the time left.
+# - TQC's own defaults for the critics (n_critics 2, n_quantiles 25,
+#   top_quantiles_to_drop_per_net 2), as the zoo's entry.
+# - n_timesteps 7.5e4, not the zoo's 1e6: what the 30 min budget of a shipped agent buys on a
+#   2-core CPU, measured ≈ 44 steps/s after learning_starts on scenario A, full hydraulic
+#   model (agents/README.md): ≈ 25 min.
+# Not tuned on this env.
+default:
+  policy: MlpPolicy
+  n_envs: 4
+  n_timesteps: 75000
+  learning_rate: 7.3e-4
+  buffer_size: 300000
+  batch_size: 256
+  ent_coef: auto
+  gamma: 0.99
+  tau: 0.02
+  train_freq: 16
+  gradient_steps: 64
+  learning_starts: 10000
+  use_sde: true
+  policy_kwargs:
+    log_std_init: -3.0
+    net_arch: [400, 300]
+
+# Scenario A (hold [1, 1] m, payload released from 45°; 20 s = 1000 steps): the default.
+HeaveCrane-ScenarioA-v0: {}
+
+# Scenario B (straight line, 14 s = 700 steps): the default.
+HeaveCrane-ScenarioB-v0: {}
+
+# Scenario C (hold a global point on a 0.15 m, 0.2 Hz heave; 30 s = 1500 steps): the default.
+HeaveCrane-ScenarioC-v0: {}
+
+# SeaState (JONSWAP heave, random payload angle; 60 s = 3000 steps): the default.
+HeaveCrane-SeaState-v0: {}

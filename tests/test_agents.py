@@ -1,0 +1,262 @@
+"""Training and evaluation scripts (``agents/``): every algorithm trains on every action mode,
+saved agents act as trained, a resumed run keeps its step count and replay buffer, evaluation
+reuses the agent's env settings, bad input stops with one line (exit code 2).
+
+Tiny budgets: the kinematic tier, 2 rows, 1 s episodes, 8-unit networks.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("sb3_contrib")
+
+from agents import evaluate as evaluation
+from agents import train as training
+
+from heave_gym.controllers import AnalyticController
+from heave_gym.envs import ENV_IDS, load_scenario
+from heave_gym.envs.task import ACTION_MODES
+from heave_gym.metrics import episode_metrics, record_episode
+from heave_gym.sb3 import ALGORITHMS, algorithm_class, load_model, make_vec_env
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "HeaveCrane-ScenarioA-v0"
+OFF_POLICY = {"learning_starts": 16, "batch_size": 16, "buffer_size": 2000, "train_freq": 1,
+              "gradient_steps": 1, "policy_kwargs": {"net_arch": [8, 8]}}  # fmt: skip
+TINY: dict[str, dict[str, Any]] = {
+    "ppo": {"n_steps": 32, "batch_size": 32, "n_epochs": 1, "policy_kwargs": {"net_arch": [8, 8]}},
+    "sac": OFF_POLICY,
+    "td3": OFF_POLICY,
+    "tqc": {**OFF_POLICY, "policy_kwargs": {"net_arch": [8, 8], "n_quantiles": 5}},
+}
+
+
+@pytest.fixture(scope="module")
+def short_scenario(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """Scenario A lasting 1 s (50 steps), as a YAML file (a CLI can pass its path)."""
+    path = tmp_path_factory.mktemp("scenario") / "A_short.yaml"
+    data = load_scenario("A", overrides={"duration": 1.0}).model_dump(mode="json")
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def _train(algo: str, out: Path, scenario: str, **kwargs: Any) -> training.TrainResult:
+    options: dict[str, Any] = {
+        "timesteps": 64,
+        "seed": 0,
+        "n_envs": 2,
+        "env_kwargs": {"model": "kinematic", "scenario": scenario},
+        "hyperparams": TINY[algo],
+        "out": out,
+        "eval_freq": 0,
+        "eval_seeds": [500],
+        "checkpoint_freq": 0,
+        "progress_bar": False,
+        "verbose": 0,
+    }
+    options.update(kwargs)
+    return training.train(algo, ENV_ID, **options)
+
+
+def _finite_metrics(summary: dict[str, dict[str, float]]) -> None:
+    for name in ("rms_tool_point_error", "rms_pendulum_angle", "episode_return", "length"):
+        assert math.isfinite(summary[name]["mean"]), name
+
+
+@pytest.mark.parametrize("mode", ACTION_MODES)
+@pytest.mark.parametrize("algo", ALGORITHMS)
+def test_trains_saves_and_loads(algo: str, mode: str, tmp_path: Path, short_scenario: str) -> None:
+    result = _train(algo, tmp_path / "run", short_scenario, env_kwargs={
+        "model": "kinematic", "scenario": short_scenario, "action_mode": mode})  # fmt: skip
+    model, metadata = result.model, result.metadata
+    assert model.num_timesteps == 64
+    assert metadata["status"] == "finished" and metadata["timesteps_done"] == 64
+    assert metadata["algo"] == algo and metadata["env_kwargs"]["action_mode"] == mode
+    for who in ("agent", "analytic"):
+        _finite_metrics(metadata["final_evaluation"][who]["summary"])
+    on_disk = json.loads((tmp_path / "run" / "metadata.json").read_text())
+    assert on_disk["timesteps_done"] == 64 and on_disk["git_commit"] == metadata["git_commit"]
+    # save -> load -> the same deterministic actions
+    loaded, loaded_metadata = load_model(tmp_path / "run" / "model.zip")
+    assert type(loaded) is type(model) and loaded_metadata["algo"] == algo
+    obs = np.random.default_rng(0).uniform(-1, 1, (16, *model.observation_space.shape))
+    obs = obs.astype(np.float32)
+    np.testing.assert_array_equal(
+        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
+    )
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo"])
+def test_resume_keeps_step_count_and_replay_buffer(
+    algo: str, tmp_path: Path, short_scenario: str
+) -> None:
+    out = tmp_path / "run"
+    first = _train(algo, out, short_scenario, timesteps=128)
+    assert first.model.num_timesteps == 128
+    if algo == "sac":
+        assert first.metadata["replay_buffer_transitions"] == 128
+    resumed = training.train(
+        None, None, out=out, resume=True, timesteps=256, progress_bar=False, verbose=0
+    )
+    model, metadata = resumed.model, resumed.metadata
+    assert model.num_timesteps == 256 and metadata["timesteps_done"] == 256
+    if algo == "sac":
+        # 128 transitions kept from the first session, 128 added
+        assert model.replay_buffer.size() * model.replay_buffer.n_envs == 256
+        assert metadata["replay_buffer_transitions"] == 256
+    else:
+        assert model.get_vec_normalize_env() is not None  # the config normalises rewards
+    assert [s["timesteps_from"] for s in metadata["sessions"]] == [0, 128]
+    assert metadata["sessions"][1]["env_seed"] != 0  # new episodes, not a replay
+    assert metadata["wall_time"] > first.metadata["wall_time"]
+    assert metadata["command"] == first.metadata["command"]
+    assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == [
+        "model_128_steps.zip",
+        "model_256_steps.zip",
+    ]
+    assert len(list((out / "checkpoints").glob("model_replay_buffer_*"))) == (algo == "sac")
+    assert len(list((out / "tb").iterdir())) == 1  # one TensorBoard run, continued
+    with pytest.raises(evaluation.UsageError, match="differs from the run's"):
+        training.train("td3", None, out=out, resume=True, timesteps=300, verbose=0)
+
+
+def test_periodic_evaluation_logs_agent_and_baseline(tmp_path: Path, short_scenario: str) -> None:
+    out = tmp_path / "run"
+    result = _train("td3", out, short_scenario, timesteps=128, eval_freq=64, checkpoint_freq=64)
+    history = json.loads((out / "evaluations.json").read_text())
+    assert [h["timesteps"] for h in history] == [64, 128]
+    assert history[0]["analytic"] == history[1]["analytic"]  # deterministic on fixed seeds
+    assert (out / "best_model.zip").is_file() and (out / "model.zip").is_file()
+    assert result.metadata["final_evaluation"]["timesteps"] == 128
+    events = list((out / "tb").rglob("events.out.tfevents.*"))
+    assert events, "no TensorBoard event file"
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = EventAccumulator(str(events[0].parent)).Reload().Tags()["scalars"]
+    assert "eval/agent/rms_tool_point_error" in tags
+    assert "eval/analytic/rms_tool_point_error" in tags
+
+
+def test_batched_evaluation_equals_record_episode(short_scenario: str) -> None:
+    """The evaluator's batch (row i seeded seeds[i]) gives the metrics that
+    heave_gym.metrics.record_episode gives on single gym.make envs (what the benchmark runs)."""
+    seeds = [500, 501, 502]
+    kwargs = {"scenario": short_scenario}
+    batched = evaluation.evaluate(evaluation.analytic_factory(True), ENV_ID, kwargs, seeds)
+    for seed, metrics in zip(seeds, batched, strict=True):
+        env = gym.make(ENV_ID, **kwargs)
+        single = episode_metrics(record_episode(env, AnalyticController(env), seed=seed))
+        assert metrics == single, seed
+
+
+def test_evaluate_reads_the_agents_env_kwargs(tmp_path: Path, short_scenario: str) -> None:
+    out = tmp_path / "residual"
+    _train("sac", out, short_scenario, env_kwargs={
+        "model": "kinematic", "scenario": short_scenario, "action_mode": "residual"})  # fmt: skip
+    document = evaluation.run_evaluation(
+        str(out / "model.zip"), ["A", "C"], [500, 501], max_steps=20
+    )
+    assert document["env_kwargs"] == {"model": "kinematic", "action_mode": "residual"}
+    for scenario in ("A", "C"):
+        for label in (str(out / "model.zip"), "analytic"):
+            entry = document["results"][scenario][label]
+            _finite_metrics(entry["summary"])
+            assert [e["seed"] for e in entry["episodes"]] == [500, 501]
+            assert all(e["length"] == 20 for e in entry["episodes"])
+    with pytest.raises(evaluation.UsageError, match="trained with action_mode='residual'"):
+        evaluation.run_evaluation(str(out), ["A"], [500], {"action_mode": "toolpoint_velocity"})
+    # the command: a run folder works as well as its model.zip, --out writes JSON
+    target = tmp_path / "eval.json"
+    code = evaluation.main([str(out), "--scenarios", "B", "--seeds", "500", "--max-steps", "5",
+                            "--out", str(target)])  # fmt: skip
+    assert code == 0
+    written = json.loads(target.read_text())
+    assert written["results"]["B"]["analytic"]["episodes"][0]["length"] == 5
+    assert written["command"][:2] == ["heave-gym", "evaluate"]
+
+
+def test_command_line_trains_and_records_the_command(tmp_path: Path, short_scenario: str) -> None:
+    out = tmp_path / "cli"
+    argv = ["--algo", "ppo", "--env", ENV_ID, "--timesteps", "64", "--n-envs", "2",
+            "--env-kwargs", "model=kinematic", f"scenario={short_scenario}",
+            "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1",
+            "policy_kwargs={net_arch: [8, 8]}", "learning_rate=3e-4",
+            "--eval-seeds", "501", "--out", str(out),
+            "--no-progress-bar", "--verbose", "0"]  # fmt: skip
+    assert training.main(argv) == 0
+    metadata = json.loads((out / "metadata.json").read_text())
+    assert metadata["command"] == ["heave-gym", "train", *argv]
+    assert metadata["hyperparameters"]["learning_rate"] == 3e-4  # "3e-4" read as a number
+    assert metadata["hyperparameters"]["n_envs"] == 2  # the value in force
+    assert metadata["eval_seeds"] == [501]
+    assert set(metadata["versions"]) >= {"stable-baselines3", "torch", "gymnasium", "numpy"}
+    assert training.main(argv) == 2  # the folder holds a run: no silent overwrite
+
+
+def test_configs_are_plain_yaml_with_provenance() -> None:
+    """Each config has a default block and one block per env id, each after a comment; every
+    key is an argument of its algorithm, and the default config builds the model."""
+    for algo in ALGORITHMS:
+        path = ROOT / "configs" / "agents" / f"{algo}.yaml"
+        text = path.read_text()
+        data = yaml.safe_load(text)
+        assert set(data) == {"default", *ENV_IDS.values()}, algo
+        lines = text.splitlines()
+        for k, line in enumerate(lines):
+            if re.match(r"^[A-Za-z]", line):
+                assert lines[k - 1].startswith("#"), f"{path.name}: no comment before {line!r}"
+        assert "rl-baselines3-zoo" in text and "adapted" in text
+        for env_id in ENV_IDS.values():
+            hyperparameters = training.load_hyperparameters(algo, env_id)
+            assert not any(isinstance(v, str) and "(" in v for v in hyperparameters.values())
+        venv = make_vec_env(ENV_ID, 2, monitor=False, model="kinematic")
+        kwargs = training.algorithm_kwargs(algo, hyperparameters, 2)
+        model = algorithm_class(algo)(hyperparameters["policy"], venv, **kwargs)
+        assert model.gamma == hyperparameters["gamma"]
+
+
+def test_bad_hyperparameters_are_named(tmp_path: Path) -> None:
+    with pytest.raises(evaluation.UsageError, match=r"unknown hyperparameter\(s\) \['n_stepz'\]"):
+        training.load_hyperparameters("ppo", ENV_ID, overrides={"n_stepz": 3})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("default: {}\nHeaveCrane-ScenarioZ-v0: {}\n")
+    with pytest.raises(evaluation.UsageError, match="'HeaveCrane-ScenarioZ-v0'"):
+        training.load_hyperparameters("ppo", ENV_ID, config=bad)
+    with pytest.raises(evaluation.UsageError, match="norm_obs"):
+        training.reward_normalization({"normalize": True})
+    with pytest.raises(evaluation.UsageError, match="activation_fn = 'Swish'"):
+        training.algorithm_kwargs("ppo", {"policy_kwargs": {"activation_fn": "Swish"}}, 2)
+    with pytest.raises(evaluation.UsageError, match="EVALUATION_SEEDS"):
+        training.train("ppo", ENV_ID, seed=999, n_envs=4, out=tmp_path / "x", verbose=0)
+
+
+@pytest.mark.parametrize(
+    ("command", "needle"),
+    [
+        (["-m", "heave_gym.cli", "train", "--algo", "dqn", "--env", ENV_ID], "'dqn'"),
+        (["-m", "heave_gym.cli", "train", "--algo", "ppo", "--env", "Nope-v0"], "'Nope-v0'"),
+        (["agents/train.py", "--algo", "sac", "--env", "CartPole-v1"], "'CartPole-v1'"),
+        (["-m", "heave_gym.cli", "evaluate", "none", "--scenarios", "Z"], "['Z']"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(command: list[str], needle: str) -> None:
+    result = subprocess.run(
+        [sys.executable, *command], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], result.stderr
