@@ -213,5 +213,23 @@ def test_learning_curves_from_training_logs(tmp_path: Path) -> None:
 
 def test_bad_training_log_stops_before_rollouts(tmp_path: Path) -> None:
     result = _run(tmp_path / "out", "--training-logs", str(tmp_path / "missing"))
-    assert result.returncode == 2 and "no progress.csv" in result.stderr
+    assert result.returncode == 2 and "no evaluations.json or progress.csv" in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_learning_curves_from_train_evaluations(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    history = [
+        {
+            "timesteps": k * 500,
+            "agent": {"episode_return": 10.0 * k},
+            "analytic": {"episode_return": 900.0},
+        }
+        for k in range(1, 5)
+    ]
+    (run / "evaluations.json").write_text(json.dumps(history))
+    columns = benchmark.read_progress(run)
+    np.testing.assert_array_equal(columns["time/total_timesteps"], [500, 1000, 1500, 2000])
+    np.testing.assert_array_equal(columns["eval/analytic_mean_reward"], [900.0] * 4)
+    assert columns["eval/mean_reward"][-1] == 40.0

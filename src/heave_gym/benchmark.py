@@ -651,10 +651,33 @@ def _plots(config: BenchmarkConfig, records: list[dict[str, Any]], out: Path) ->
 
 
 def read_progress(run: Path) -> dict[str, np.ndarray]:
-    """Columns of an SB3 ``progress.csv`` in training run folder ``run`` (NaN where empty)."""
+    """Learning-curve columns of a training run folder (NaN where empty).
+
+    Reads ``evaluations.json`` (``agents/train.py``'s periodic evaluations of the agent and
+    the analytic baseline) or else an SB3 ``progress.csv``.
+    """
+    evaluations = run / "evaluations.json" if run.is_dir() else run
+    if evaluations.name == "evaluations.json" and evaluations.is_file():
+        try:
+            history = json.loads(evaluations.read_text())
+            return {
+                "time/total_timesteps": np.array([float(r["timesteps"]) for r in history]),
+                "eval/mean_reward": np.array(
+                    [float(r["agent"]["episode_return"]) for r in history]
+                ),
+                "eval/analytic_mean_reward": np.array(
+                    [float(r["analytic"]["episode_return"]) for r in history]
+                ),
+            }
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise BenchmarkError(
+                f"--training-logs {str(run)!r}: unreadable evaluations.json ({error})"
+            ) from None
     path = run / "progress.csv" if run.is_dir() else run
     if not path.is_file():
-        raise BenchmarkError(f"--training-logs {str(run)!r}: no progress.csv found")
+        raise BenchmarkError(
+            f"--training-logs {str(run)!r}: no evaluations.json or progress.csv found"
+        )
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
     if not rows:
