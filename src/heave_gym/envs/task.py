@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -490,10 +490,6 @@ class CraneTask:
             fields[name] = value
         return fields
 
-    def true_quantities(self) -> dict[str, np.ndarray]:
-        """True (noise-free) values of every row after the last reset or step (copies)."""
-        return self._truth_fields(slice(None))
-
     def row_info(self, row: int, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
         """The single env's ``info`` for ``row``: true values, reward and cost terms.
 
@@ -529,15 +525,3 @@ class CraneTask:
                 infos[key].update({f"_{name}": mask for name in list(infos[key])})
             infos[f"_{key}"] = mask
         return infos
-
-    def describe(self) -> dict[str, Any]:
-        """Settings of this task (for metadata files)."""
-        return {
-            "scenario": self.scenario.name,
-            "model": self.model,
-            "action_mode": self.action_mode,
-            "control_hz": self.control_hz,
-            "sensor_noise": self.sensor_noise,
-            "randomize": self.randomize,
-            "reward_weights": asdict(self.reward_weights),
-        }
