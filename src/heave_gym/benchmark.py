@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import importlib.util
 import io
 import json
 import math
@@ -790,7 +791,18 @@ def _progress(done: int, total: int) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``heave-gym benchmark``; returns the exit code."""
     args = build_parser().parse_args(argv)
-    policies = tuple(args.policies or (*BUILTIN_POLICIES, *pretrained_agents()))
+    if args.policies:
+        policies = tuple(args.policies)
+    else:
+        agents = list(pretrained_agents())
+        if agents and importlib.util.find_spec("stable_baselines3") is None:
+            print(
+                f"heave-gym benchmark: {len(agents)} shipped agents skipped: loading them needs "
+                'the rl extra (pip install "heave_gym[rl]")',
+                file=sys.stderr,
+            )
+            agents = []
+        policies = (*BUILTIN_POLICIES, *agents)
     seeds = tuple(args.seeds[:1] if args.quick else args.seeds)
     config = BenchmarkConfig(tuple(args.scenarios), policies, seeds, args.model)
     command = ["heave-gym", "benchmark", *(sys.argv[1:] if argv is None else argv)]
