@@ -16,8 +16,16 @@ train() {  # name algo env [env-kwargs...]
     local name=$1 algo=$2 env=$3
     shift 3
     local run="runs/pretrained/$name"
+    if [ -f "agents/pretrained/$name/model.zip" ]; then
+        echo "already shipped: $name (delete agents/pretrained/$name to retrain)"
+        return
+    fi
     local resume=()
-    [ -f "$run/metadata.json" ] && resume=(--resume)
+    if [ -n "$(ls "$run/checkpoints" 2>/dev/null)" ]; then
+        resume=(--resume)
+    else
+        rm -rf "$run"  # an attempt that stopped before its first checkpoint starts afresh
+    fi
     heave-gym train --algo "$algo" --env "$env" --seed 0 --out "$run" \
         --time-limit "$BUDGET" --no-progress-bar --verbose 0 "${resume[@]}" \
         ${1:+--env-kwargs "$@"}
@@ -27,13 +35,14 @@ train() {  # name algo env [env-kwargs...]
     echo "trained $name"
 }
 
-(
+STREAMS="${STREAMS:-1 2}"  # which of the two queues to run (both by default)
+[[ " $STREAMS " == *" 1 "* ]] && (
     train ppo_A ppo HeaveCrane-ScenarioA-v0
     train ppo_B ppo HeaveCrane-ScenarioB-v0
     train ppo_C ppo HeaveCrane-ScenarioC-v0
     train sac_residual_SeaState sac HeaveCrane-SeaState-v0 action_mode=residual
 ) &
-(
+[[ " $STREAMS " == *" 2 "* ]] && (
     train sac_A sac HeaveCrane-ScenarioA-v0
     train sac_B sac HeaveCrane-ScenarioB-v0
     train sac_C sac HeaveCrane-ScenarioC-v0

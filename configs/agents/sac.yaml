@@ -14,6 +14,9 @@
 # - n_timesteps 1e5, not the zoo's 1e6: what the 30 min budget of a shipped agent buys on a
 #   2-core CPU, measured ≈ 68 steps/s after learning_starts on scenario A, full hydraulic
 #   model (agents/README.md): ≈ 22 min.
+# - net_arch [256, 256] instead of the zoo's [400, 300]: a saved SAC model (policy, critics,
+#   target critics and their Adam states) must stay below 5 MB to ship in git; [400, 300] gave
+#   5.9 MB, [256, 256] about 3.3 MB.
 # Not tuned on this env.
 default:
   policy: MlpPolicy
@@ -31,7 +34,7 @@ default:
   use_sde: true
   policy_kwargs:
     log_std_init: -3.0
-    net_arch: [400, 300]
+    net_arch: [256, 256]
 
 # Scenario A (hold [1, 1] m, payload released from 45°; 20 s = 1000 steps): the default.
 HeaveCrane-ScenarioA-v0: {}
