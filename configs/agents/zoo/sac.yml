@@ -18,7 +18,7 @@ HeaveCrane-ScenarioA-v0:
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
-    net_arch: [400, 300]
+    net_arch: [256, 256]
   tau: 0.02
   train_freq: 2
   use_sde: true
@@ -36,7 +36,7 @@ HeaveCrane-ScenarioB-v0:
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
-    net_arch: [400, 300]
+    net_arch: [256, 256]
   tau: 0.02
   train_freq: 2
   use_sde: true
@@ -54,7 +54,7 @@ HeaveCrane-ScenarioC-v0:
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
-    net_arch: [400, 300]
+    net_arch: [256, 256]
   tau: 0.02
   train_freq: 2
   use_sde: true
@@ -72,7 +72,7 @@ HeaveCrane-SeaState-v0:
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
-    net_arch: [400, 300]
+    net_arch: [256, 256]
   tau: 0.02
   train_freq: 2
   use_sde: true
