@@ -763,7 +763,12 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         "--seeds", nargs="+", type=int, default=list(EVALUATION_SEEDS), help="evaluation seeds"
     )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    parser.add_argument("--jobs", type=int, default=1, help="local worker processes")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local worker processes (default: the CPU count; results do not depend on it)",
+    )
     parser.add_argument(
         "--model", choices=("hydraulic", "kinematic"), default="hydraulic", help="model tier"
     )
