@@ -16,6 +16,7 @@ from heave_gym.model import sensors
 from heave_gym.model.kernel import D_RELIEF, D_SATURATION, D_STOP
 from heave_gym.model.kinematics import forward
 from heave_gym.model.layout import P_L1, P_L2, S_PA, S_QD, S_U
+from heave_gym.model.platform import heave_at
 
 # truth columns (true, noise-free values; global frame for the tool point)
 T_TIME = 0
@@ -41,18 +42,6 @@ N_WEIGHTS = 9
 
 REF_HOLD = 0
 REF_LINE = 1
-
-
-@njit(cache=True)
-def _heave(amp: np.ndarray, omega: np.ndarray, phase: np.ndarray, t: float) -> tuple[float, float]:
-    z = 0.0
-    zd = 0.0
-    for k in range(amp.shape[0]):
-        if amp[k] != 0.0:
-            arg = omega[k] * t + phase[k]
-            z += amp[k] * math.sin(arg)
-            zd += amp[k] * omega[k] * math.cos(arg)
-    return z, zd
 
 
 @njit(cache=True)
@@ -112,7 +101,7 @@ def post_step(
         i = rows[r]
         x = state[i]
         t = time[i]
-        z, zd = _heave(heave_amp[i], heave_omega[i], heave_phase[i], t)
+        z, zd, _ = heave_at(t, heave_amp[i], heave_omega[i], heave_phase[i])
         m = measurement[i]
         sensors.measure_row(x, z, zd, keys[i], steps[i], imu_bias[i], sensor_vec, noise_on, m)
         rx, ry, rvx, rvy = reference(ref, t)

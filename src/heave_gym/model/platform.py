@@ -8,7 +8,9 @@ of sines,
 so ż and z̈ are analytic and exact at any time the integrator asks for (no interpolation, no
 stored time series, no z̈ jumps). One realisation is a :class:`HeaveComponents`; the env draws
 one per reset from its seeded generator and hands the three arrays to the compiled kernel, which
-needs only z̈ (:func:`heave_accel_at`; the frame-L effective gravity is g + z̈).
+needs only z̈ (the frame-L effective gravity is g + z̈; the kernel rotates each component's
+phasor per half sub-step instead of calling sin, and the env's measurements use
+:func:`heave_at`).
 
 Builders:
 
