@@ -137,6 +137,32 @@ def test_resume_keeps_step_count_and_replay_buffer(
         training.train("td3", None, out=out, resume=True, timesteps=300, verbose=0)
 
 
+def test_cpu_budget_counts_over_sessions(tmp_path: Path, short_scenario: str) -> None:
+    """--cpu-budget stops a run once learning has used that much CPU time, and a resumed run
+    continues the budget instead of starting a new one (docs/protocol.md §2)."""
+    out = tmp_path / "run"
+    first = _train("sac", out, short_scenario, timesteps=1_000_000, cpu_budget=0.5)
+    spent = first.metadata["learning_cpu_time"]
+    steps = first.metadata["timesteps_done"]
+    assert first.metadata["status"] == "stopped_by_cpu_budget"
+    assert 0 < steps < 1_000_000 and 0.5 <= spent < 1.5
+    # the budget is spent: resuming with the same budget learns nothing more
+    again = training.train(
+        None, None, out=out, resume=True, cpu_budget=0.5, progress_bar=False, verbose=0
+    )
+    assert again.metadata["timesteps_done"] == steps
+    assert again.metadata["status"] == "stopped_by_cpu_budget"
+    assert again.metadata["learning_cpu_time"] == pytest.approx(spent)
+    # a larger budget continues from what was spent
+    more = training.train(
+        None, None, out=out, resume=True, cpu_budget=1.0, progress_bar=False, verbose=0
+    )
+    assert more.metadata["timesteps_done"] > steps
+    assert 1.0 <= more.metadata["learning_cpu_time"] < 2.0
+    with pytest.raises(shared.UsageError, match="--cpu-budget -1"):
+        _train("sac", tmp_path / "bad", short_scenario, cpu_budget=-1.0)
+
+
 def test_periodic_evaluation_logs_agent_and_baseline(tmp_path: Path, short_scenario: str) -> None:
     out = tmp_path / "run"
     result = _train("td3", out, short_scenario, timesteps=128, eval_freq=64, checkpoint_freq=64)

@@ -56,7 +56,7 @@ def test_the_shipped_set_is_three_seeds_of_each_agent(tmp_path: Path) -> None:
 def test_command_is_single_threaded_under_the_budget_and_resumes(tmp_path: Path) -> None:
     job = script.Job("sac", "SeaState", 1, {"action_mode": "residual"})
     args = script.command(job, runs=tmp_path)
-    assert args[args.index("--time-limit") + 1] == "480"
+    assert args[args.index("--cpu-budget") + 1] == "480" and "--time-limit" not in args
     assert args[args.index("--threads") + 1] == "1"
     assert args[args.index("--seed") + 1] == "1"
     assert args[args.index("--env") + 1] == "HeaveCrane-SeaState-v0"

@@ -30,6 +30,7 @@ __all__ = [
     "LOGGED_METRICS",
     "AtomicCheckpoint",
     "BaselineEvalCallback",
+    "CpuTimeBudget",
     "ProgressCallback",
     "WallTimeLimit",
     "load_replay_buffer",
@@ -179,6 +180,38 @@ class WallTimeLimit(BaseCallback):
 
     def _on_step(self) -> bool:
         if time.monotonic() >= self.deadline:
+            self.reached = True
+            return False
+        return True
+
+
+class CpuTimeBudget(BaseCallback):
+    """Stops training once the run has spent ``seconds`` (s) of CPU time learning, counted over
+    every session: ``spent`` (s) from earlier sessions plus this process's CPU time since
+    learning started (docs/protocol.md §2). Unlike a wall-time limit it does not shrink when
+    another process shares the core, and a resumed run does not get a fresh budget."""
+
+    def __init__(self, seconds: float, spent: float = 0.0) -> None:
+        super().__init__()
+        if not seconds > 0:
+            raise ValueError(f"seconds = {seconds!r}: expected a positive CPU time budget")
+        self.seconds = float(seconds)
+        self.spent_before = float(spent)
+        self.start = math.nan
+        self.reached = self.spent_before >= self.seconds
+
+    def _on_training_start(self) -> None:
+        self.start = time.process_time()
+
+    @property
+    def spent(self) -> float:
+        """CPU seconds of learning so far, earlier sessions included."""
+        if math.isnan(self.start):
+            return self.spent_before
+        return self.spent_before + time.process_time() - self.start
+
+    def _on_step(self) -> bool:
+        if self.spent >= self.seconds:
             self.reached = True
             return False
         return True

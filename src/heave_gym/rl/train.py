@@ -34,11 +34,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,7 @@ from heave_gym.evaluation import (
 from heave_gym.rl.callbacks import (
     AtomicCheckpoint,
     BaselineEvalCallback,
+    CpuTimeBudget,
     ProgressCallback,
     WallTimeLimit,
     load_replay_buffer,
@@ -115,6 +117,7 @@ class TrainOptions:
     eval_seeds: Sequence[int] | None = None
     checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ
     time_limit: float | None = None
+    cpu_budget: float | None = None
     progress_bar: bool = True
     verbose: int = 1
     command: Sequence[str] | None = None
@@ -316,6 +319,10 @@ def _check_frequencies(options: TrainOptions) -> None:
         raise UsageError(
             f"--time-limit {options.time_limit}: expected a positive number of seconds"
         )
+    if options.cpu_budget is not None and not options.cpu_budget > 0:
+        raise UsageError(
+            f"--cpu-budget {options.cpu_budget}: expected a positive number of CPU seconds"
+        )
 
 
 def plan_run(options: TrainOptions) -> RunPlan:
@@ -495,6 +502,9 @@ class RunRecord:
         }
         self.session["env_identity"] = env_identity(plan.env_id, plan.env_kwargs)
         self.wall_before = float(stored.get("wall_time", 0.0))
+        # CPU seconds spent inside learn(), over every session: what --cpu-budget counts
+        self.learning_cpu_before = float(stored.get("learning_cpu_time", 0.0))
+        self.learning_cpu: Callable[[], float] = lambda: self.learning_cpu_before
         git = self.session["git"]
         self.metadata: dict[str, Any] = {
             "algo": plan.algo,
@@ -518,6 +528,7 @@ class RunRecord:
             "cpu_count": os.cpu_count(),
             "torch_threads": _torch_threads(),
             "wall_time": self.wall_before,
+            "learning_cpu_time": self.learning_cpu_before,
             "sessions": [*stored.get("sessions", []), self.session],
             "final_evaluation": stored.get("final_evaluation"),
         }
@@ -528,6 +539,7 @@ class RunRecord:
         steps = int(self.model.num_timesteps)
         self.metadata["timesteps_done"] = steps
         self.metadata["wall_time"] = self.wall_before + (now - self.started)
+        self.metadata["learning_cpu_time"] = self.learning_cpu()
         self.session["timesteps_to"] = steps
         self.session["wall_time"] = now - self.started
         learning = (self.learn_end or now) - self.learn_start
@@ -575,13 +587,20 @@ def learn(plan: RunPlan, built: BuiltModel, record: RunRecord) -> str:
     limit = WallTimeLimit(options.time_limit) if options.time_limit is not None else None
     if limit is not None:
         callbacks.append(limit)
+    budget = (
+        CpuTimeBudget(options.cpu_budget, record.learning_cpu_before)
+        if (options.cpu_budget is not None)
+        else CpuTimeBudget(math.inf, record.learning_cpu_before)
+    )  # counts without stopping
+    callbacks.append(budget)
+    record.learning_cpu = lambda: budget.spent
     if options.progress_bar:
         callbacks.append(ProgressCallback(plan.timesteps, int(model.num_timesteps)))
     remaining = plan.timesteps - int(model.num_timesteps)
     checkpoint.model = model  # learn() sets it too; a Ctrl-C before that still saves
     record.learn_start = time.time()
     try:
-        if remaining > 0:
+        if remaining > 0 and not budget.reached:
             model.learn(
                 total_timesteps=remaining,
                 callback=CallbackList(callbacks),
@@ -589,6 +608,8 @@ def learn(plan: RunPlan, built: BuiltModel, record: RunRecord) -> str:
                 reset_num_timesteps=not options.resume,
                 tb_log_name=plan.algo.upper(),
             )
+        elif budget.reached:
+            print(f"{plan.out}: the CPU budget of {options.cpu_budget:g} s is spent already")
         else:
             print(f"{plan.out}: {model.num_timesteps} of {plan.timesteps} steps done already")
     except KeyboardInterrupt:
@@ -599,6 +620,8 @@ def learn(plan: RunPlan, built: BuiltModel, record: RunRecord) -> str:
     record.learn_end = time.time()
     if remaining > 0:
         checkpoint.save()
+    if budget.reached and options.cpu_budget is not None:
+        return "stopped_by_cpu_budget"
     return "stopped_by_time_limit" if limit is not None and limit.reached else "finished"
 
 
@@ -632,7 +655,8 @@ def train(algo: str | None = None, env_id: str | None = None, **options: Any) ->
     default the package's ``configs/agents/<algo>.yaml``), ``hyperparams`` (overrides),
     ``out`` (default ``runs/<algo>_<env_id>_<seed>``), ``resume``, ``eval_freq`` and
     ``checkpoint_freq`` (env steps; 0: only at the end), ``eval_seeds`` (default 500–504),
-    ``time_limit`` (s of training in this session), ``progress_bar``, ``verbose`` (SB3's) and
+    ``time_limit`` (s of training in this session), ``cpu_budget`` (CPU s of learning over
+    every session of the run), ``progress_bar``, ``verbose`` (SB3's) and
     ``command`` (recorded in the metadata).
 
     The run goes through named steps: :func:`plan_run`, :func:`build_model`,
@@ -732,6 +756,12 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--time-limit", type=float, default=None, help="stop this session after so many seconds"
+    )
+    parser.add_argument(
+        "--cpu-budget",
+        type=float,
+        default=None,
+        help="stop the run once learning has used so many CPU seconds, over all its sessions",
     )
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     parser.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (0, 1, 2)")
@@ -838,6 +868,7 @@ def main(
             eval_seeds=args.eval_seeds,
             checkpoint_freq=args.checkpoint_freq,
             time_limit=args.time_limit,
+            cpu_budget=args.cpu_budget,
             progress_bar=not args.no_progress_bar,
             verbose=args.verbose,
             command=command,
