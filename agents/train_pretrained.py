@@ -31,17 +31,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = ROOT / "src" / "heave_gym" / "pretrained"
 RUNS = ROOT / "runs" / "pretrained"
 BUDGET_SECONDS = 480.0
-"""Wall time of one run on one core (docs/protocol.md §2)."""
+"""CPU time of one run's learning on one core, over all its sessions (docs/protocol.md §2)."""
 SEEDS = (0, 1, 2)
 """Training seeds of every shipped (algorithm, scenario)."""
 SHIPPED: tuple[tuple[str, str, Mapping[str, Any]], ...] = (
     ("sac", "A", {}),
     ("sac", "B", {}),
     ("sac", "C", {}),
+    ("sac", "SeaState", {"action_mode": "residual"}),
     ("ppo", "A", {}),
     ("ppo", "B", {}),
     ("ppo", "C", {}),
-    ("sac", "SeaState", {"action_mode": "residual"}),
 )
 """(algorithm, scenario, env arguments) of the shipped agents."""
 SHIPPED_FILES = ("model.zip", "metadata.json", "evaluations.json")
@@ -89,7 +89,7 @@ def command(job: Job, runs: Path = RUNS, budget: float = BUDGET_SECONDS) -> list
     args = [sys.executable, os.path.join("agents", "train.py"), "--algo", job.algo,
             "--env", job.env_id, "--seed", str(job.seed),
             "--out", os.path.relpath(run, ROOT),
-            "--time-limit", f"{budget:g}", "--threads", "1", "--no-progress-bar",
+            "--cpu-budget", f"{budget:g}", "--threads", "1", "--no-progress-bar",
             "--verbose", "0"]  # fmt: skip
     if any((run / "checkpoints").glob("*.zip")):
         args.append("--resume")
@@ -159,13 +159,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jobs", type=int, default=2, help="runs at the same time (default 2)")
     parser.add_argument("--budget", type=float, default=BUDGET_SECONDS,
-                        help="wall-time seconds per run (default: the protocol's 480)")  # fmt: skip
+                        help="CPU s of learning per run (default: the protocol's 480)")  # fmt: skip
     parser.add_argument("--dry-run", action="store_true", help="list the missing runs only")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: expected a positive number of runs")
     if not args.budget > 0:
-        parser.error(f"--budget {args.budget}: expected a positive number of seconds")
+        parser.error(f"--budget {args.budget}: expected a positive number of CPU seconds")
     jobs = missing()
     if args.dry_run:
         for job in jobs:

@@ -23,7 +23,8 @@ STEPS = 100  # 2 s at 50 Hz
 def pure_heave_run(tier: str) -> np.ndarray:
     """States (STEPS + 1, N_STATE) of a 2 s run in scenario C's heave (0.15 m at 0.2 Hz), with
     a deterministic joint-velocity command that moves every joint, sensor noise on."""
-    batch = CraneBatch(load_rig(), tier=tier, control_period=0.02)
+    # the rate the stored trajectory was recorded at (before the tiers had their own rates)
+    batch = CraneBatch(load_rig(), tier=tier, control_period=0.02, physics_rate=1000.0)
     batch.set_heave(0, sine(0.15, 0.2))
     batch.reset_row(0, q=START)
     batch.sensor_noise = True

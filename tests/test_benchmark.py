@@ -364,11 +364,11 @@ def test_a_replaced_model_file_is_recomputed(tmp_path: Path) -> None:
     agents = pretrained_agents()
     model = tmp_path / "agent" / "model.zip"
     model.parent.mkdir()
-    shutil.copy(agents["sac_A"], model)  # no metadata.json: runs on the scenarios given
+    shutil.copy(agents["sac_A_s0"], model)  # no metadata.json: runs on the scenarios given
     config = benchmark.BenchmarkConfig((SCENARIO,), ("none", str(model)), (11,))
     out = tmp_path / "out"
     first = benchmark.run_benchmark(config, out)
-    shutil.copy(agents["ppo_A"], model)  # `heave-gym train --resume` rewrote it, say
+    shutil.copy(agents["sac_A_s1"], model)  # `heave-gym train --resume` rewrote it, say
     second = benchmark.run_benchmark(config, out)
     assert second["reused"] == 1  # the zero action only
     old = next(c for c in first["cells"] if c["policy"] == str(model))
@@ -382,7 +382,7 @@ def test_two_jobs_with_a_model_path_finish(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     from heave_gym.evaluation import pretrained_agents
 
-    model = pretrained_agents()["sac_A"]
+    model = pretrained_agents()["sac_A_s0"]
     # torch's OpenMP pool with more than one thread is what a forked worker deadlocked in
     threads = {name: "2" for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
     result = subprocess.run(

@@ -42,7 +42,7 @@ from heave_gym.model.kinematics import (
 )
 from heave_gym.model.layout import C_AA, C_DPN, C_QN, P_PS, P_PT, P_SW_LEAKAGE, S_QD, pack_params
 from heave_gym.params import load_analytic, load_rig, load_servo
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
 RIG = load_rig()
 P = pack_params(RIG)
@@ -702,24 +702,30 @@ def least_damped_rig() -> Any:
 def ringing_after_a_velocity_step(rig: Any, pid: dict[str, list[float]]) -> np.ndarray:
     """RMS joint rate (rad/s) 2.5–3 s after a 0.5 s joint-velocity step (0.1, 0.1 rad/s,
     0.03 m/s) is released, over the RMS 0.1–0.6 s after, per joint: the kernel's servo at
-    1 kHz on its measured signals, hydraulic tier, nominal pose [1.0, 1.0] m."""
+    the production rate on its measured signals, hydraulic tier, nominal pose [1.0, 1.0] m."""
     q = inverse_kinematics_with_margin(rig, (1.0, 1.0))
-    batch = CraneBatch(rig, control_period=1e-3, servo=load_servo({"pid": pid}))
+    period = 1.0 / PHYSICS_RATE["hydraulic"]  # s: one physics step per sample
+    batch = CraneBatch(rig, control_period=period, servo=load_servo({"pid": pid}))
     batch.reset_row(0, (*q, 0.0))
     step = np.array([[0.1, 0.1, 0.03]])
-    rates = np.empty((3000, 3))
-    for k in range(3000):
-        batch.step(step if k < 500 else 0.0 * step, mode="joint_velocity")
+
+    def index(t: float) -> int:  # the sample at t s
+        return round(t / period)
+
+    rates = np.empty((index(3.0), 3))
+    for k in range(rates.shape[0]):
+        batch.step(step if k < index(0.5) else 0.0 * step, mode="joint_velocity")
         rates[k] = batch.state[0, S_QD : S_QD + 3]
-    early = np.sqrt(np.mean(rates[600:1100] ** 2, axis=0))
-    late = np.sqrt(np.mean(rates[2500:] ** 2, axis=0))
+    early = np.sqrt(np.mean(rates[index(0.6) : index(1.1)] ** 2, axis=0))
+    late = np.sqrt(np.mean(rates[index(2.5) :] ** 2, axis=0))
     return late / early
 
 
 @pytest.mark.parametrize("corner", [False, True], ids=["nominal", "least_damped_corner"])
 def test_servo_pid_settles_the_oil_springs(corner: bool) -> None:
     """servo.yaml's integral-only PID leaves the boom and knuckle still after a step (measured
-    late/early 0.009 and 0.026 nominal, 0.012 and 0.012 at the corner). A proportional term
+    late/early 0.012 and 0.025 nominal, 0.012 and 0.012 at the corner, at 600 Hz; 0.009, 0.026
+    and 0.012, 0.012 at 1 kHz). A proportional term
     with K_i = 20 1/m rings on and grows: K_p = 3 s/m at the nominal rig (1.8), K_p = 1 s/m at
     the corner (2.4); docs/model.md §11.1 gives the scenario figures that keep K_p at 0."""
     rig = least_damped_rig() if corner else RIG

@@ -39,11 +39,12 @@ catch an error in the hydraulic accounting alone.
 
 Measured (nominal rig, 10 s): drift 1.9·10⁻⁴ J = 0.12 % of the hydraulic range (0.024 % of the
 kinetic range) at a 5 kHz physics rate; the residual is RK4's own dissipation, converging as
-dt⁵ (5.8·10⁻⁶ J at 10 kHz). At the production rate of 1 kHz the integrator damps the 110 Hz
+dt⁵ (5.8·10⁻⁶ J at 10 kHz). At a production rate of 1 kHz the integrator damps the 110 Hz
 telescope oil-spring mode (ω dt = 0.69; numerical ζ ≈ 1·10⁻³, against ≈ 0.3 physical): it
 loses 3.8·10⁻² J = 28 % of the hydraulic range (5 % of the kinetic) over 10 s of undamped
 ringing, and never gains energy. The conservative check therefore runs at 5 kHz, and a
-separate check pins down the 1 kHz behaviour.
+separate check pins down the behaviour at the production rate (600 Hz: 3.9 % of the kinetic
+range lost in 10 s).
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ from heave_gym.model.layout import (
 from heave_gym.model.multibody import mass_matrix_and_bias
 from heave_gym.params import load_rig
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
 POSE = (0.7, 1.2, 0.25, 0.5)  # mid-range crane, pendulum released from 0.5 rad
 PRESSURE_KICK = 5.0e5  # Pa added to every piston-side chamber: the oil springs ring
@@ -300,9 +301,10 @@ def test_energy_balance_without_dissipation(conservative: Run) -> None:
 
 
 def test_production_rate_integrator_only_removes_energy() -> None:
-    """At the 1 kHz production rate RK4 damps the stiffest oil spring numerically: energy only
-    goes down, and by less than 10 % of the kinetic range in 10 s (measured 4.0 %)."""
-    run = simulate(False, 1000.0, 0.02)
+    """At the 600 Hz production rate RK4 damps the stiffest oil spring numerically: energy only
+    goes down, and by less than 10 % of the kinetic range in 10 s (measured 3.9 %; 4.0 % at
+    1 kHz)."""
+    run = simulate(False, PHYSICS_RATE["hydraulic"], 0.02)
     check_envelope(run)
     steps = np.diff(run.total)
     assert steps.max() <= 1e-6 * run.scale
@@ -338,7 +340,8 @@ def dissipated_power(p: np.ndarray, states: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def dissipative() -> Run:
     """The nominal (dissipative) model at the production rate, sampled every sub-step."""
-    return simulate(True, 1000.0, 0.001)
+    rate = PHYSICS_RATE["hydraulic"]
+    return simulate(True, rate, 1.0 / rate)
 
 
 def test_dissipative_energy_never_increases(dissipative: Run) -> None:

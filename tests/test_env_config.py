@@ -355,7 +355,7 @@ def test_scenario_heave_beyond_a_smaller_stroke_is_refused() -> None:
         ({"control_hz": math.inf}, r"control_hz = inf: expected a finite number"),
         ({"control_hz": "50"}, r"control_hz = '50': expected a real number"),
         ({"control_hz": True}, r"control_hz = True: expected a real number"),
-        ({"control_hz": 30}, r"control_hz = 30: expected a divisor of physics_hz"),
+        ({"control_hz": 70}, r"control_hz = 70: expected a divisor of physics_hz = 600 Hz"),
         ({"params": {"pendulum": {"mass": True}}}, r"pendulum\.mass = True: expected a real"),
         ({"params": 5}, r"params = 5: expected None, a nested mapping"),
         ({"reward_weights": [1, 2]}, r"reward_weights = \[1, 2\]: expected None, a RewardWeights"),

@@ -1,13 +1,13 @@
 """LuGre seal friction with the Stribeck effect on the full model (issue 11, docs/model.md §3.5).
 
-The holds run the whole compiled kernel (:class:`~heave_gym.sim.simulator.CraneBatch`,
-hydraulic tier, RK4 at 1 kHz with the exact bristle update). A force is prescribed on the
-telescope cylinder by its chamber pressures: its dead volumes are made huge (10³ m³), so that
-its own motion changes the pressures by nothing measurable (ΔV/V ≈ 10⁻⁷) and the piston force
-is what the test writes into p_A. The pose's static gravity load is held by the pressures of
-the equilibrium state (:func:`~heave_gym.sim.simulator.equilibrium_state`), so the net force
-the friction must carry is exactly the added p_A A_A. The boom and knuckle get huge volumes
-too: no oil spring and no leakage creep, held by their own stiction. The valves stay shut.
+The holds run the whole compiled kernel (:class:`~heave_gym.sim.simulator.CraneBatch`, hydraulic
+tier, RK4 at the production 600 Hz with the exact bristle update). A force is prescribed on the
+telescope cylinder by its chamber pressures: its dead volumes are made huge (10³ m³), so that its
+own motion changes the pressures by nothing measurable (ΔV/V ≈ 10⁻⁷) and the piston force is what
+the test writes into p_A. The pose's static gravity load is held by the pressures of the
+equilibrium state (:func:`~heave_gym.sim.simulator.equilibrium_state`), so the net force the
+friction must carry is exactly the added p_A A_A. The boom and knuckle get huge volumes too: no oil
+spring and no leakage creep, held by their own stiction. The valves stay shut.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from heave_gym.model.layout import (
 )
 from heave_gym.params import load_rig
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
 POSE = (0.8, 1.3, 0.25, 0.0)  # rad, rad, m, rad: mid-range, telescope 0.5 rad below level
 HUGE_VOLUME = 1.0e3  # m³: a chamber whose pressure the piston's motion does not change
@@ -74,7 +74,7 @@ def breakaway_force(batch: CraneBatch) -> float:
     return float(batch.plant[0, lugre_index(TELESCOPE, L_FS)])
 
 
-HOLD_PERIOD = 0.002  # s: the holding force is ramped in by 1000 small steps
+HOLD_PERIOD = 2.0 / PHYSICS_RATE["hydraulic"]  # s: two physics steps; the force ramps in over 2 s
 
 
 def hold(model: str, fraction: float) -> np.ndarray:
@@ -179,7 +179,7 @@ def reversal_stall_time(model: str) -> float:
     """Longest time (s) the telescope stays below :data:`STALL_SPEED` around a velocity
     reversal of a slow sine joint-velocity command (:data:`AMPLITUDE`, :data:`SINE_PERIOD`),
     the inner servo loops closing it, nominal rig; two periods after a first."""
-    batch = CraneBatch(load_rig({"friction": {"model": model}}), control_period=0.002)
+    batch = CraneBatch(load_rig({"friction": {"model": model}}), control_period=HOLD_PERIOD)
     batch.reset_row(0, POSE)
     dt = batch.control_period
     stalled = longest = 0.0

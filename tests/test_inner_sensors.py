@@ -25,7 +25,7 @@ from heave_gym.model.layout import (
 )
 from heave_gym.model.platform import heave_at
 from heave_gym.params import load_rig
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
 POSE = (1.1, 1.0, 0.15, 0.1)  # rad, rad, m, rad
 DT = 1e-3  # s, the physics step
@@ -49,8 +49,11 @@ def _rig(**sensor_overrides: float):
     return load_rig({"sensors": sensor_overrides})
 
 
-def _batch(rig, tier: str = "hydraulic", control_period: float = 0.02) -> CraneBatch:
-    batch = CraneBatch(rig, tier=tier, control_period=control_period)
+def _batch(
+    rig, tier: str = "hydraulic", control_period: float = 0.02, physics_rate: float = 1.0 / DT
+) -> CraneBatch:
+    """A batch at 1 kHz by default, so that a delay of k ms is k whole physics steps."""
+    batch = CraneBatch(rig, tier=tier, control_period=control_period, physics_rate=physics_rate)
     batch.set_heave(0, HEAVE)
     batch.reset_row(0, POSE)
     return batch
@@ -88,6 +91,29 @@ def test_valve_command_delay_of_k_steps_shifts_the_step_response_by_k(tier: str,
     # ... and then follow the undelayed response exactly k steps later (the spool dynamics do
     # not depend on the plant's state)
     np.testing.assert_allclose(late[k:, spools], prompt[: n - k, spools], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("tier", ["hydraulic", "kinematic"])
+def test_a_latency_between_physics_steps_interpolates_the_two_around_it(tier: str) -> None:
+    """At the tier's production rate a valve command latency of 1.4 physics steps gives the
+    spools the command interpolated 0.6 / 0.4 between the ones 1 and 2 steps old: with the
+    valve's hysteresis and threshold off the spool is linear in its input, so its response is
+    that blend of the responses to 1 and 2 whole steps (docs/model.md §8.1)."""
+    rate = PHYSICS_RATE[tier]
+    dt = 1.0 / rate
+    linear = {"hysteresis": 0.0, "threshold": 0.0}
+    cylinders = {name: {"null_region": linear} for name in ("boom", "knuckle", "telescope")}
+    step = np.zeros((25, 3))
+    step[:, :] = (0.4, -0.3, 0.2)
+
+    def spools(steps: float) -> np.ndarray:
+        rig = load_rig({"cylinders": cylinders, "sensors": {"valve_command_latency": steps * dt}})
+        states = _run(_batch(rig, tier, dt, rate), step, "valve")
+        return states[:, S_U : S_U + 3]
+
+    blend = 0.6 * spools(1.0) + 0.4 * spools(2.0)
+    assert np.abs(spools(2.0) - spools(1.0)).max() > 1e-2  # the two delays differ visibly
+    np.testing.assert_allclose(spools(1.4), blend, rtol=0, atol=1e-12)
 
 
 def test_inner_position_reading_is_quantised_at_the_configured_resolution() -> None:
@@ -173,8 +199,8 @@ def test_every_new_effect_off_reproduces_the_true_state_drive(tier: str, mode: s
 
 
 def test_latency_beyond_the_ring_is_refused_naming_the_field() -> None:
-    with pytest.raises(ValueError, match=r"sensors\.valve_command_latency = 0\.05 s: expected at"):
-        CraneBatch(_rig(valve_command_latency=0.05))
+    with pytest.raises(ValueError, match=r"sensors\.valve_command_latency = 0\.06 s: expected at"):
+        CraneBatch(_rig(valve_command_latency=0.06))  # 36 steps at 600 Hz; the ring holds 30
 
 
 def test_observation_sees_the_heave_its_latency_ago() -> None:

@@ -31,7 +31,9 @@ from heave_gym.sim.identification import (
     oil_spring_ringing,
     pulse_response,
 )
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
+
+RATE = PHYSICS_RATE["hydraulic"]  # Hz: the production rate
 
 RIG = nominal_rig()
 NOMINAL = RIG.model_dump()
@@ -103,7 +105,7 @@ def test_telescope_mode_lies_beyond_the_valve_and_does_not_ring(linear) -> None:
     assert telescope.damping_ratio < linear["high"][2].damping_ratio
     assert telescope.damping_ratio > 0.3
     assert telescope.frequency_hz > 3.0 * RIG.valve.natural_frequency / (2.0 * np.pi)
-    _, q3 = pulse_response(RIG, 2, POSE, 0.02, 0.01, 0.3, 1000.0)
+    _, q3 = pulse_response(RIG, 2, POSE, 0.02, 0.01, 0.3, RATE)
     assert q3[-1] > q3[0]
     assert np.all(np.diff(q3) > -1e-12)
 
@@ -113,7 +115,7 @@ def test_without_friction_the_pulse_rings_as_the_linearisation(joint: int, mode:
     """With the seal friction off the plant is smooth at rest and the pulse meets the
     linearisation (boom 5.35 Hz, ζ 0.044; knuckle 16.9 Hz, ζ 0.015: the null leakage's share)."""
     expected = linearised_oil_spring_modes(RIG, switched_off=("friction",))[joint]
-    t, q = pulse_response(RIG, joint, POSE, 0.02, 0.01, 1.0, 1000.0, ("friction",))
+    t, q = pulse_response(RIG, joint, POSE, 0.02, 0.01, 1.0, RATE, ("friction",))
     fit = fit_two_damped_sines(t, q)[mode]
     assert fit.frequency_hz == pytest.approx(expected.frequency_hz, rel=0.01)
     assert fit.damping_ratio == pytest.approx(expected.damping_ratio, rel=0.05)
@@ -122,19 +124,19 @@ def test_without_friction_the_pulse_rings_as_the_linearisation(joint: int, mode:
 def test_without_friction_and_leakage_the_integrator_adds_no_damping() -> None:
     """Boom, both off: the pulse rings at ζ 0.0017 (linearised 0.0001): the integrator's own
     damping is below 0.005, a tenth of what the valve and the seal give."""
-    t, q = pulse_response(RIG, 0, POSE, 0.02, 0.01, 0.6, 1000.0, ("friction", "leakage"))
+    t, q = pulse_response(RIG, 0, POSE, 0.02, 0.01, 0.6, RATE, ("friction", "leakage"))
     assert fit_damped_sine(t, q).damping_ratio < 0.005
 
 
 def test_seal_friction_makes_the_damping_amplitude_dependent() -> None:
     """Boom: ζ 0.042 after a 0.5 % pulse, 0.071 after 5 % (the seal slides further into its
     Stribeck curve); without friction the two agree within 0.005."""
-    small = pulse_response(RIG, 0, POSE, 0.005, 0.01, 0.6, 1000.0)
-    large = pulse_response(RIG, 0, POSE, 0.05, 0.01, 0.6, 1000.0)
+    small = pulse_response(RIG, 0, POSE, 0.005, 0.01, 0.6, RATE)
+    large = pulse_response(RIG, 0, POSE, 0.05, 0.01, 0.6, RATE)
     assert fit_damped_sine(*large).damping_ratio > fit_damped_sine(*small).damping_ratio + 0.02
     off = ("friction",)
-    small = pulse_response(RIG, 0, POSE, 0.005, 0.01, 0.6, 1000.0, off)
-    large = pulse_response(RIG, 0, POSE, 0.05, 0.01, 0.6, 1000.0, off)
+    small = pulse_response(RIG, 0, POSE, 0.005, 0.01, 0.6, RATE, off)
+    large = pulse_response(RIG, 0, POSE, 0.05, 0.01, 0.6, RATE, off)
     zetas = (fit_damped_sine(*small).damping_ratio, fit_damped_sine(*large).damping_ratio)
     assert zetas[0] == pytest.approx(zetas[1], abs=0.005)
 
@@ -143,7 +145,8 @@ def rise_time(rig: RigParams, tier: str, joint: int, step: float) -> float:
     """Time (s) for q̇_joint to reach 63 % of its final value after the valve command steps by
     ``step`` from holding at the nominal pose (the final value: the mean over 0.4–0.6 s)."""
     q = inverse_kinematics_with_margin(rig, POSE)
-    batch = CraneBatch(rig, tier=tier, control_period=1e-3)
+    dt = 1.0 / PHYSICS_RATE[tier]  # s: one physics step per sample
+    batch = CraneBatch(rig, tier=tier, control_period=dt)
     batch.reset_row(0, (*q, 0.0))
     hold = np.zeros(3)
     if tier == "hydraulic":
@@ -151,12 +154,12 @@ def rise_time(rig: RigParams, tier: str, joint: int, step: float) -> float:
         hold = batch.state[0, S_VHELD : S_VHELD + 3].copy()
     command = hold.copy()
     command[joint] += step
-    rates = np.empty(600)
-    for k in range(600):
+    rates = np.empty(round(0.6 / dt))
+    for k in range(rates.size):
         batch.step(command[None, :])
         rates[k] = batch.state[0, S_QD + joint]
-    final = rates[400:].mean()
-    return (int(np.argmax(rates >= 0.632 * final)) + 1) * 1e-3
+    final = rates[round(0.4 / dt) :].mean()
+    return (int(np.argmax(rates >= 0.632 * final)) + 1) * dt
 
 
 @pytest.mark.parametrize("step", [0.02, 0.05])

@@ -32,16 +32,21 @@ from _reference import (
 from heave_gym.model.layout import S_QD, S_U, pack_params
 from heave_gym.params import load_rig
 from heave_gym.sim import kernel
+from heave_gym.sim.simulator import PHYSICS_RATE
 
-# Candidate physics rates (Hz); each reuses the same cached reference, a kernel run costs
+# Physics rates (Hz) per tier: the production rate (PHYSICS_RATE), a finer one and, for the
+# hydraulic tier, 500 Hz; each reuses the same cached reference, a kernel run costs
 # milliseconds. With the LuGre friction (issue 11) the hydraulic tier's errors are set by the
 # bristle states' exact-exponential update (docs/model.md §6) and fall as rate⁻² (they fell as
-# rate⁻⁴ with the tanh law). Measured over 10 s, hydraulic tier, still and heaving alike: at
-# 500 / 1000 / 2000 Hz the tool point is off by 3.6e-3 / 9.1e-4 / 2.3e-4 mm (bound 0.1), q4 by
-# 3.8e-4 / 9.5e-5 / 2.4e-5° (bound 0.01), the pressures by 0.030 / 0.0075 / 0.0019 % of supply
-# (bound 0.5): a margin of 17x at 500 Hz, 67x at the production rate. Relaxing the bristles at
-# each sub-step's starting velocity instead of its mean cut the margin at 1 kHz to 12x.
-PHYSICS_RATES = (500.0, 1000.0, 2000.0)
+# rate⁻⁴ with the tanh law). Measured over 1 s, worst of still and heaving: at 500 / 600 / 1000
+# Hz the tool point is off by 6.5e-3 / 4.5e-3 / 1.8e-3 mm (bound 0.1), q4 by 4.1e-4 / 2.9e-4 /
+# 1.0e-4° (bound 0.01), the pressures by 0.056 / 0.032 / 0.0094 % of supply (bound 0.5): a
+# margin of 16x at the production 600 Hz. The kinematic tier at 200 / 1000 Hz: 4.7e-4 / 1.3e-7 mm,
+# 1.3e-5 / 3.6e-9°, 0.018 / 0.00002 % (at 100 Hz 0.26 mm, past the bound).
+PHYSICS_RATES = {
+    "hydraulic": (500.0, PHYSICS_RATE["hydraulic"], 1000.0, 2000.0),
+    "kinematic": (PHYSICS_RATE["kinematic"], 1000.0),
+}
 
 TOOL_POINT_TOL = 1e-4  # m
 Q4_TOL = math.radians(0.01)  # rad
@@ -51,8 +56,9 @@ SHORT_STEPS = 50  # 1 s
 LONG_STEPS = 500  # 10 s
 
 # The valve command's network delay is part of the experiment (the reference switches each
-# command that late); 2 ms is a whole number of physics steps at every rate compared.
-RIG = load_rig({"sensors": {"valve_command_latency": 2.0e-3}})
+# command that late); 10 ms is a whole number of physics steps at every rate compared (an
+# interpolated delay between steps blends two commands, which the reference does not model).
+RIG = load_rig({"sensors": {"valve_command_latency": 10.0e-3}})
 P = pack_params(RIG)
 CASES = {
     "still": Excitation(),
@@ -98,18 +104,23 @@ def _check_kernel(tier: str, case: str, n_steps: int, physics_rate: float) -> No
     assert err.pressure <= PRESSURE_TOL * err.supply, where + err.summary()
 
 
-@pytest.mark.parametrize("rate", PHYSICS_RATES, ids=lambda r: f"{r:.0f}Hz")
+RATE_CASES = [(tier, rate) for tier in TIERS for rate in PHYSICS_RATES[tier]]
+
+
+@pytest.mark.parametrize(
+    ("tier", "rate"), RATE_CASES, ids=lambda v: v if isinstance(v, str) else f"{v:.0f}Hz"
+)
 @pytest.mark.parametrize("case", sorted(CASES))
-@pytest.mark.parametrize("tier", TIERS)
 def test_kernel_matches_radau_short(tier: str, case: str, rate: float) -> None:
     """1 s of the open-loop experiment: the default suite's check of the kernel."""
     _check_kernel(tier, case, SHORT_STEPS, rate)
 
 
 @pytest.mark.expensive
-@pytest.mark.parametrize("rate", PHYSICS_RATES, ids=lambda r: f"{r:.0f}Hz")
+@pytest.mark.parametrize(
+    ("tier", "rate"), RATE_CASES, ids=lambda v: v if isinstance(v, str) else f"{v:.0f}Hz"
+)
 @pytest.mark.parametrize("case", sorted(CASES))
-@pytest.mark.parametrize("tier", TIERS)
 def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
     """The issue's requirement: 10 s of open-loop excitation per tier, still and heaving."""
     _check_kernel(tier, case, LONG_STEPS, rate)

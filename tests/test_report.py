@@ -335,9 +335,9 @@ def test_a_shipped_agent_is_described_from_its_metadata() -> None:
     from heave_gym.benchmark.report import policy_description
     from heave_gym.evaluation import agent_metadata, pretrained_agents
 
-    assert "sac_A" in pretrained_agents()
-    steps = agent_metadata("sac_A")["timesteps_done"]
-    text = policy_description("sac_A")
+    assert "sac_A_s0" in pretrained_agents()
+    steps = agent_metadata("sac_A_s0")["timesteps_done"]
+    text = policy_description("sac_A_s0")
     assert "SAC agent trained on `HeaveCrane-ScenarioA-v0`" in text
     assert f"{steps:,} steps".replace(",", " ") in text
 

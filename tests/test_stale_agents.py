@@ -124,18 +124,23 @@ def test_a_new_package_version_makes_the_agent_stale(trained, monkeypatch) -> No
     assert stale is not None and "today 99.0.0" in stale.reason
 
 
-def test_an_agent_without_identity_is_stale_and_says_how_to_retrain() -> None:
-    agents = pretrained_agents()
-    legacy = [name for name in agents if "env_identity" not in agent_metadata(name)]
-    assert legacy, "the package ships agents of the earlier rounds, without env identity"
-    for name in legacy:
-        metadata = agent_metadata(name)
-        stale = agent_staleness(name)
-        assert stale is not None and "records no env_identity" in stale.reason, name
-        line = policy_description(name)
-        assert f"{STALE_MARK} {STALE_LINE}" in line
-        assert f"trained at commit {metadata['git_commit'][:10]}" in line
-    residual = agent_staleness("sac_residual_SeaState")
+def test_an_agent_without_identity_is_stale_and_says_how_to_retrain(trained, tmp_path) -> None:
+    """An agent of an earlier round (its metadata records no env identity) is stale, and its
+    note names the commit it was trained at and the command that retrains it."""
+    out, _, _ = trained
+    legacy = tmp_path / "legacy"
+    shutil.copytree(out, legacy)
+    metadata = json.loads((legacy / "metadata.json").read_text())
+    del metadata["env_identity"]
+    metadata["git_commit"] = "0123456789abcdef"
+    (legacy / "metadata.json").write_text(json.dumps(metadata))
+    stale = agent_staleness(str(legacy))
+    assert stale is not None and "records no env_identity" in stale.reason
+    line = policy_description(str(legacy))
+    assert f"{STALE_MARK} {STALE_LINE}" in line
+    assert "trained at commit 0123456789" in line
+    residual = staleness({"algo": "sac", "env_id": "HeaveCrane-SeaState-v0", "seed": 0,
+                          "env_kwargs": {"action_mode": "residual"}})  # fmt: skip
     assert residual is not None
     assert residual.command == ("heave-gym train --algo sac --env HeaveCrane-SeaState-v0 --seed 0 "
                                 "--env-kwargs action_mode=residual")  # fmt: skip

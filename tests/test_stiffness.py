@@ -1,8 +1,8 @@
 """The stiffness screen and the physical bounds of the simulator (heave_gym.sim).
 
-A rig whose fastest modes the 1 kHz RK4 step cannot carry is rejected on construction with the
-mode named; a state that leaves the bounds the valves allow is an error with its cause, while a
-legitimate episode end (the payload angle limit) stays a termination.
+A rig whose fastest modes the RK4 step (600 Hz in the hydraulic tier) cannot carry is rejected
+on construction with the mode named; a state that leaves the bounds the valves allow is an error
+with its cause, while a legitimate episode end (the payload angle limit) stays a termination.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from heave_gym.params import load_rig
 from heave_gym.sim import stiffness
 from heave_gym.sim.simulator import (
     JOINT_RATE_FACTOR,
+    PHYSICS_RATE,
     TIERS,
     CraneBatch,
     NonFiniteStateError,
@@ -55,7 +56,8 @@ def rejected(overrides: dict[str, Any], *fragments: str) -> str:
     with pytest.raises(StiffnessError) as info:
         CraneBatch(load_rig(overrides))
     message = str(info.value)
-    for fragment in ("physics_rate = 1000 Hz", "h·|λ| = ", "RK4 limit", " Hz)", *fragments):
+    rate = f"physics_rate = {PHYSICS_RATE['hydraulic']:g} Hz"
+    for fragment in (rate, "h·|λ| = ", "RK4 limit", " Hz)", *fragments):
         assert fragment in message, f"{fragment!r} missing from {message!r}"
     return message
 
@@ -77,7 +79,7 @@ def test_rk4_limits_on_the_axes() -> None:
 
 # --- rejected at construction ---------------------------------------------------------------
 def test_light_telescope_is_rejected_with_its_mode() -> None:
-    """Issue 10: a 0.05 kg telescope diverged at 1 kHz without a NaN; now it never runs."""
+    """Issue 10: a 0.05 kg telescope diverged without a NaN; now it never runs."""
     message = rejected(
         {"links": {"telescope": {"mass": 0.05}}},
         "friction of the telescope cylinder",
@@ -127,7 +129,8 @@ def test_modes_only_on_the_end_stops_warn_and_lean_on_a_stop_raises() -> None:
 
 
 def test_nominal_rig_warns_at_500_hz_only() -> None:
-    """At 1 kHz the nominal rig is clean everywhere; at 500 Hz its telescope's oil spring in
+    """At the production 600 Hz (and 1 kHz) the nominal rig is clean everywhere; at 500 Hz its
+    telescope's oil spring in
     parallel with the LuGre bristles on the stops (h|λ| ≈ 2.72 against 2.715 on its ray; before
     issue 11 its viscous friction, 2.96) is beyond RK4's limit, yet runs off the stops are
     accurate there (tests/test_reference_solution.py), so it is accepted with a warning."""
@@ -135,6 +138,7 @@ def test_nominal_rig_warns_at_500_hz_only() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         CraneBatch(load_rig(), physics_rate=1000.0)
+        CraneBatch(load_rig())  # the tier's PHYSICS_RATE
     with pytest.warns(StiffnessWarning, match="of the telescope cylinder"):
         CraneBatch(load_rig(), physics_rate=500.0)
 
@@ -282,8 +286,9 @@ def test_forced_out_of_bounds_state_raises_with_its_cause() -> None:
     # 300 rad/s (4× its 70 rad/s bound) leaves the floating-point range within the first
     # control step with the LuGre friction (measured; with σ1 = 0 or the tanh law it ends in
     # this error), so the rate check never sees it and the error is the parent
-    # NonFiniteStateError: the knuckle's kick keeps this test on the rate bound
-    batch.state[0, S_QD + 1] = 300.0
+    # NonFiniteStateError: the knuckle's kick keeps this test on the rate bound (at 600 Hz a
+    # 300 rad/s knuckle leaves the range too; 200 rad/s, 1.5x its bound, ends in the bound check)
+    batch.state[0, S_QD + 1] = 200.0
     with pytest.raises(PhysicalBoundsError) as info:
         batch.step(np.zeros((1, 3)))
     message = str(info.value)

@@ -14,7 +14,7 @@ from heave_gym._numba_cache import purge_stale_caches
 
 purge_stale_caches()  # before any compiled module is imported
 
-__version__ = "0.2.0"  # bumped when the dynamics change: shipped agents then count as stale
+__version__ = "0.3.0"  # bumped when the dynamics change: shipped agents then count as stale
 
 __all__ = ["ENV_IDS", "__version__", "register_envs"]
 

@@ -11,7 +11,7 @@ It supplies exactly the layers the env's action mode leaves to the policy (docs/
 action mode          what the controller computes at the control rate
 ==================== ===========================================================================
 toolpoint_velocity   1–2: tool-point command ẋ_cmd (tracking + LQR), scaled by the env's
-                     ``toolpoint_speed_limit``; the kernel does redundancy and servo at 1 kHz
+                     ``toolpoint_speed_limit``; the kernel runs redundancy and servo per sub-step
 joint_velocity       1–3: ẋ_cmd, then q̇_ref = J_W† ẋ_cmd + (I − J_W† J) q̇0 (eq. 12) from the
                      measured joints, scaled by the env's ``joint_velocity_limits``
 valve                1–4: ẋ_cmd, q̇_ref, cylinder velocities through the moment arms C(q), and
@@ -85,7 +85,7 @@ VALVE_MODE_PID: dict[str, list[float]] = {
 }
 """PID gains of the controller's own velocity loop in ``valve`` mode, at the control rate.
 
-servo.yaml's gains are meant for the kernel's 1 kHz loop; this loop runs at the control rate
+servo.yaml's gains are meant for the kernel's physics-rate loop; this loop runs at the control rate
 (dt = control period) on the measured velocities and pressures, behind a one-period hold, so it
 keeps gains of its own (today the same, integral only). The feed-forward (eq. 19) does the
 tracking; the integral alone removes the load-dependent remainder, with K_v = K_i Q_N / A_A ≈

@@ -55,6 +55,7 @@ from heave_gym.params import (
     load_rig,
     load_servo,
 )
+from heave_gym.sim.simulator import PHYSICS_RATE
 
 __all__ = [
     "ACTION_MODES",
@@ -180,6 +181,8 @@ class EnvConfig(BaseModel):
         ``"toolpoint_velocity"``, ``"joint_velocity"``, ``"valve"`` or ``"residual"``.
     control_hz, physics_hz
         Agent rate and RK4 sub-step rate (Hz); ``physics_hz / control_hz`` must be an integer.
+        ``physics_hz`` None (default) is the tier's rate,
+        :data:`heave_gym.sim.simulator.PHYSICS_RATE` (600 Hz hydraulic, 200 Hz kinematic).
     params, servo, analytic
         Overrides deep-merged onto ``configs/rig/nominal.yaml``, ``configs/controllers/
         servo.yaml`` (inner layers, joint velocity limits: the ``joint_velocity`` action scale)
@@ -220,7 +223,7 @@ class EnvConfig(BaseModel):
     model: str = "hydraulic"  # one of MODEL_TIERS (checked by _choices)
     action_mode: str = "toolpoint_velocity"  # one of ACTION_MODES
     control_hz: Positive = 50.0
-    physics_hz: Positive = 1000.0
+    physics_hz: Positive | None = None  # None: the model tier's PHYSICS_RATE
     params: dict[str, Any] | str | None = None
     servo: dict[str, Any] | str | None = None
     analytic: dict[str, Any] | str | None = None
@@ -251,7 +254,7 @@ class EnvConfig(BaseModel):
     # --- field checks ----------------------------------------------------------------------
     @model_validator(mode="before")
     @classmethod
-    def _randomize_shorthand(cls, data: Any) -> Any:
+    def _shorthands_and_defaults(cls, data: Any) -> Any:
         if isinstance(data, Mapping) and isinstance(data.get("randomize"), Mapping):
             if data.get("randomize_ranges") is not None:
                 raise ValueError(
@@ -263,6 +266,11 @@ class EnvConfig(BaseModel):
             data = {k: v for k, v in data.items() if k != "randomize_ranges"}
         if isinstance(data, Mapping) and data.get("reward_weights", 0) is None:
             data = {k: v for k, v in data.items() if k != "reward_weights"}
+        if isinstance(data, Mapping) and data.get("physics_hz") is None:
+            # the tier's rate, written into the config so that its dict and hash say it
+            model = data.get("model", "hydraulic")
+            if isinstance(model, str) and model in PHYSICS_RATE:
+                data = {**data, "physics_hz": PHYSICS_RATE[model]}
         return data
 
     @field_validator("scenario", mode="before")
@@ -341,11 +349,16 @@ class EnvConfig(BaseModel):
 
     @model_validator(mode="after")
     def _rates(self) -> EnvConfig:
+        assert self.physics_hz is not None  # _shorthands_and_defaults fills in the tier's rate
         ratio = self.physics_hz / self.control_hz
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            divisors = [
+                f"{self.physics_hz / k:g}" for k in range(1, 121) if (self.physics_hz / k) % 1 == 0
+            ][:8]
             raise ValueError(
                 f"control_hz = {self.control_hz:g}: expected a divisor of physics_hz = "
-                f"{self.physics_hz:g} Hz (e.g. 10, 20, 25, 50, 100, 200 at 1000 Hz)"
+                f"{self.physics_hz:g} Hz (e.g. {', '.join(reversed(divisors))}), or a "
+                "physics_hz that is a multiple of control_hz"
             )
         return self
 

@@ -126,14 +126,14 @@ _DOC = """
 ## Description
 
 A redundant planar hydraulic crane (boom q1, knuckle q2, telescope q3, each driven by a
-servo-valve-controlled cylinder) carries a payload on an unactuated hinge (angle q4 from
-the downward vertical) while a Stewart platform heaves underneath it. The physics is the
-full hydraulic model of ``heave_gym.model`` (4-DOF multibody, valve orifices, chamber
-pressures with bulk modulus, friction, relief, end stops) or its fast ``kinematic`` tier,
-integrated at 1 kHz with RK4. The task is the source paper's (Kjelland et al.): keep the
-tool point on a global reference and damp the payload. Scenarios: ``A`` (hold, payload
-released from 45°), ``B`` (straight line), ``C`` (sine heave 0.15 m at 0.2 Hz) and
-``SeaState`` (JONSWAP heave, random payload angle).
+servo-valve-controlled cylinder) carries a payload on an unactuated hinge (angle q4 from the
+downward vertical) while a Stewart platform heaves underneath it. The physics is the full hydraulic
+model of ``heave_gym.model`` (4-DOF multibody, valve orifices, chamber pressures with bulk modulus,
+friction, relief, end stops) or its fast ``kinematic`` tier, integrated with RK4 at 600 Hz
+(kinematic tier: 200 Hz). The task is the source paper's (Kjelland et al.): keep the tool point on
+a global reference and damp the payload. Scenarios: ``A`` (hold, payload released from 45°), ``B``
+(straight line), ``C`` (sine heave 0.15 m at 0.2 Hz) and ``SeaState`` (JONSWAP heave, random
+payload angle).
 
 ## Action Space
 
@@ -209,10 +209,11 @@ with ``config`` an ``EnvConfig`` or a scenario; every setting is a field of
   mapping of its fields (set by the id); ``scenario_overrides`` deep-merged onto it.
 * ``model``: ``"hydraulic"`` (full model) or ``"kinematic"`` (steady-state actuators).
 * ``action_mode``: see above.
-* ``control_hz``, ``physics_hz``: agent and RK4 rates (Hz), the first a divisor of the second.
+* ``control_hz``, ``physics_hz``: agent and RK4 rates (Hz), the first a divisor of the second
+  (``physics_hz`` default: the tier's rate).
 * ``params``, ``servo``, ``analytic``: overrides merged onto ``configs/rig/nominal.yaml`` and
   ``configs/controllers/{{servo,analytic}}.yaml`` (nested mapping or YAML path).
-* ``sensor_noise``: seeded sensor noise, in the observation and in the 1 kHz drive's pressures
+* ``sensor_noise``: seeded sensor noise, in the observation and in the drive's pressures
   (quantisation and latency stay when off; docs/model.md §8).
 * ``randomize`` / ``randomize_ranges``: per-episode rig randomisation, keyed by parameter
   path, e.g. ``randomize={{"pendulum.mass": [1.5, 3.0], "cylinders.*.valve_nominal_flow":

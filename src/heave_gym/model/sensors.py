@@ -96,7 +96,7 @@ __all__ = [
     "SV_STD",
     "column_names",
     "column_units",
-    "delay_steps",
+    "delay_split",
     "delayed_command",
     "delayed_state",
     "draw_imu_bias",
@@ -580,9 +580,22 @@ N_SENSE = SN_RING + RING_DEPTH * N_RING_CH
 
 
 @njit(cache=True, inline="always")
-def delay_steps(latency: float, dt: float) -> int:
-    """A latency (s) as whole physics steps of ``dt`` (s), rounded, at most RING_DEPTH - 1."""
-    return min(int(latency / dt + 0.5), RING_DEPTH - 1)
+def delay_split(latency: float, dt: float) -> tuple[int, float]:
+    """A latency (s) as physics steps of ``dt`` (s): (whole steps k, fraction f in [0, 1)).
+
+    A delayed signal is read between the ring slots k and k + 1 steps old, linearly
+    interpolated (docs/model.md §8), so a latency means the same at every physics rate; a
+    latency within 1e-9 of a whole number of steps reads one slot (exactly). At most
+    ``RING_DEPTH - 2`` steps (:func:`heave_gym.sim.simulator.check_latencies` refuses more).
+    """
+    steps = latency / dt
+    whole = math.floor(steps + 0.5)
+    if abs(steps - whole) < 1e-9:
+        steps = float(whole)
+    k = math.floor(steps)
+    if k >= RING_DEPTH - 2:
+        return RING_DEPTH - 2, 0.0
+    return k, steps - k
 
 
 @njit(cache=True)
@@ -605,6 +618,28 @@ def _slot_base(sense: np.ndarray, lag: int) -> int:
 @njit(cache=True, inline="always")
 def _slot(sense: np.ndarray, lag: int, channel: int) -> int:
     return _slot_base(sense, lag) + channel
+
+
+@njit(cache=True, inline="always")
+def _ring_read(sense: np.ndarray, k: int, f: float, channel: int) -> float:
+    """Ring channel ``channel`` k + f physics steps before the newest slot (linear between the
+    slots k and k + 1 steps old; the slot itself when f = 0)."""
+    newer = sense[_slot(sense, k, channel)]
+    if f == 0.0:
+        return newer
+    return newer + f * (sense[_slot(sense, k + 1, channel)] - newer)
+
+
+@njit(cache=True, inline="always")
+def _end_read(
+    sense: np.ndarray, x: np.ndarray, k: int, f: float, column: int, channel: int
+) -> float:
+    """State column ``column`` k + f physics steps before the end of a period whose last state
+    is ``x`` (lag 0 is ``x`` itself, lag j ≥ 1 the slot j − 1 before the newest)."""
+    newer = x[column] if k == 0 else sense[_slot(sense, k - 1, channel)]
+    if f == 0.0:
+        return newer
+    return newer + f * (sense[_slot(sense, k, channel)] - newer)
 
 
 @njit(cache=True, inline="always")
@@ -658,9 +693,9 @@ def delayed_command(p: np.ndarray, sense: np.ndarray, dt: float, cmd: np.ndarray
     head = SN_RING + int(sense[SN_HEAD]) * N_RING_CH
     for j in range(3):
         sense[head + RC_CMD + j] = cmd[j]
-    base = _slot_base(sense, delay_steps(p[P_LAT_VALVE], dt))
+    k, f = delay_split(p[P_LAT_VALVE], dt)
     for j in range(3):
-        cmd[j] = sense[base + RC_CMD + j]
+        cmd[j] = _ring_read(sense, k, f, RC_CMD + j)
 
 
 @njit(cache=True, inline="always")
@@ -674,7 +709,7 @@ def inner_measure(
     noise_on: bool,
     out: np.ndarray,
 ) -> None:
-    """What the 1 kHz drive reads at this sub-step (call after :func:`sense_push`), into ``out``
+    """What the drive reads at this sub-step (call after :func:`sense_push`), into ``out``
     (9): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa).
 
     Joints: delayed by ``encoder_latency`` and quantised (encoders for q1, q2, the linear
@@ -684,11 +719,11 @@ def inner_measure(
     ``noise_on`` (channels INNER_CHANNEL.., counter = the physics-step index, so a run
     reproduces from the rig's key), then quantised.
     """
-    base_q = _slot_base(sense, delay_steps(p[P_LAT_ENCODER], dt))
-    base_p = _slot_base(sense, delay_steps(p[P_LAT_PRESSURE], dt))
+    kq, fq = delay_split(p[P_LAT_ENCODER], dt)
+    kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
     for j in range(3):
         res = p[P_RES_TRANSDUCER] if j == 2 else p[P_RES_ENCODER]
-        q = _quantise(sense[base_q + RC_Q + j], res)
+        q = _quantise(_ring_read(sense, kq, fq, RC_Q + j), res)
         out[j] = q
         if gain > 0.0:
             v = sense[SN_VEL + j]
@@ -696,10 +731,10 @@ def inner_measure(
             sense[SN_VEL + j] = v
             out[3 + j] = v
         else:
-            out[3 + j] = sense[base_q + RC_QD + j]
+            out[3 + j] = _ring_read(sense, kq, fq, RC_QD + j)
         sense[SN_PREV_Q + j] = q
     for j in range(3):
-        out[6 + j] = sense[base_p + RC_PA + j]
+        out[6 + j] = _ring_read(sense, kp, fp, RC_PA + j)
     std = p[P_NOISE_PRESSURE]
     if noise_on and std > 0.0:
         k1 = np.uint64(key)
@@ -724,23 +759,19 @@ def delayed_state(p: np.ndarray, sense: np.ndarray, x: np.ndarray, dt: float, ou
     (``P_SW_SENSING = 0``) it is ``x``.
 
     The ring's newest slot holds the state one sub-step before ``x``, so a delay of k ≥ 1 steps
-    reads slot ``head - (k - 1)``.
+    reads slot ``head - (k - 1)``; fractions of a step interpolate (:func:`delay_split`).
     """
     for c in range(N_STATE):
         out[c] = x[c]
     if p[P_SW_SENSING] == 0.0:
         return
-    lag_q = delay_steps(p[P_LAT_ENCODER], dt)
-    lag_i = delay_steps(p[P_LAT_IMU], dt)
-    lag_p = delay_steps(p[P_LAT_PRESSURE], dt)
-    if lag_q > 0:
-        for j in range(3):
-            out[S_Q + j] = sense[_slot(sense, lag_q - 1, RC_Q + j)]
-            out[S_QD + j] = sense[_slot(sense, lag_q - 1, RC_QD + j)]
-    if lag_i > 0:
-        out[S_Q + 3] = sense[_slot(sense, lag_i - 1, RC_Q + 3)]
-        out[S_QD + 3] = sense[_slot(sense, lag_i - 1, RC_QD + 3)]
-    if lag_p > 0:
-        for j in range(3):
-            out[S_PA + j] = sense[_slot(sense, lag_p - 1, RC_PA + j)]
-            out[S_PB + j] = sense[_slot(sense, lag_p - 1, RC_PB + j)]
+    kq, fq = delay_split(p[P_LAT_ENCODER], dt)
+    ki, fi = delay_split(p[P_LAT_IMU], dt)
+    kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
+    for j in range(3):
+        out[S_Q + j] = _end_read(sense, x, kq, fq, S_Q + j, RC_Q + j)
+        out[S_QD + j] = _end_read(sense, x, kq, fq, S_QD + j, RC_QD + j)
+        out[S_PA + j] = _end_read(sense, x, kp, fp, S_PA + j, RC_PA + j)
+        out[S_PB + j] = _end_read(sense, x, kp, fp, S_PB + j, RC_PB + j)
+    out[S_Q + 3] = _end_read(sense, x, ki, fi, S_Q + 3, RC_Q + 3)
+    out[S_QD + 3] = _end_read(sense, x, ki, fi, S_QD + 3, RC_QD + 3)

@@ -47,7 +47,13 @@ from heave_gym.model.layout import (
 )
 from heave_gym.params import RigParams
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import TIERS, CraneBatch, equilibrium_state, natural_frequency_hz
+from heave_gym.sim.simulator import (
+    PHYSICS_RATE,
+    TIERS,
+    CraneBatch,
+    equilibrium_state,
+    natural_frequency_hz,
+)
 from heave_gym.sim.stiffness import jacobian
 
 __all__ = [
@@ -287,7 +293,7 @@ def oil_spring_ringing(
     pulse: float = 0.02,
     pulse_time: float = 0.01,
     duration: float = 0.6,
-    physics_rate: float = 1000.0,
+    physics_rate: float = PHYSICS_RATE["hydraulic"],
 ) -> Ringing:
     """Ringing of ``joint`` (0 boom, 1 knuckle, 2 telescope) after a valve pulse at ``pose``,
     as one damped mode.
@@ -310,7 +316,7 @@ def oil_spring_modes(
     pulse: float = 0.02,
     pulse_time: float = 0.01,
     duration: float = 1.0,
-    physics_rate: float = 1000.0,
+    physics_rate: float = PHYSICS_RATE["hydraulic"],
 ) -> tuple[Ringing, Ringing]:
     """The two modes of ``joint``'s response to the pulse of :func:`oil_spring_ringing`,
     ordered by frequency (:func:`fit_two_damped_sines`)."""

@@ -73,6 +73,11 @@ STOP_OVERRUN = 2e-4  # rad or m past the limits where the screen presses the joi
 STOP_STATES = ("on the lower end stops", "on the upper end stops")
 JOINT_RATE_NAMES = ("q1 rate (boom, rad/s)", "q2 rate (knuckle, rad/s)", "q3 rate (telescope, m/s)")
 TIERS = {"hydraulic": kernel.TIER_HYDRAULIC, "kinematic": kernel.TIER_KINEMATIC}
+PHYSICS_RATE = {"hydraulic": 600.0, "kinematic": 200.0}
+"""Each tier's default RK4 sub-step rate (Hz): the lowest multiple of the 50 Hz control rate that
+keeps every mode of the randomisation ranges inside RK4's stability region with a margin, and
+the Radau comparison's errors a decade below its bounds (docs/model.md §6,
+``benchmarks/stiffness.py``)."""
 MODES = {
     "valve": kernel.MODE_VALVE,
     "joint_velocity": kernel.MODE_JOINT_VELOCITY,
@@ -171,15 +176,16 @@ LATENCY_FIELDS = (
 
 
 def check_latencies(rig: RigParams, physics_rate: float) -> None:
-    """Refuse latencies the kernel's ring buffer cannot hold (more than RING_DEPTH − 1 physics
-    steps); the message names the field, its value and the largest allowed."""
-    limit = (RING_DEPTH - 1) / physics_rate
+    """Refuse latencies the kernel's ring buffer cannot hold (more than RING_DEPTH − 2 physics
+    steps: a delay is read between two slots, :func:`heave_gym.model.sensors.delay_split`); the
+    message names the field, its value and the largest allowed."""
+    limit = (RING_DEPTH - 2) / physics_rate
     for name in LATENCY_FIELDS:
         value = getattr(rig.sensors, name)
-        if math.floor(value * physics_rate + 0.5) > RING_DEPTH - 1:  # as the kernel rounds
+        if value * physics_rate > RING_DEPTH - 2 + 1e-9:
             raise ValueError(
                 f"sensors.{name} = {value:g} s: expected at most {limit:g} s "
-                f"({RING_DEPTH - 1} physics steps at {physics_rate:g} Hz)"
+                f"({RING_DEPTH - 2} physics steps at {physics_rate:g} Hz)"
             )
 
 
@@ -333,6 +339,7 @@ class CraneBatch:
         Length of one :meth:`step` (s).
     physics_rate
         Sub-steps per second (Hz); ``control_period * physics_rate`` must be an integer.
+        Default: the tier's :data:`PHYSICS_RATE`.
     nominal
         Parameters the inner control layers use (default: the first rig's).
     servo
@@ -358,12 +365,14 @@ class CraneBatch:
         n: int = 1,
         tier: str = "hydraulic",
         control_period: float = 0.02,
-        physics_rate: float = 1000.0,
+        physics_rate: float | None = None,
         nominal: RigParams | None = None,
         servo: ServoParams | None = None,
     ) -> None:
         if tier not in TIERS:
             raise ValueError(f"tier = {tier!r}: expected one of {sorted(TIERS)}")
+        if physics_rate is None:
+            physics_rate = PHYSICS_RATE[tier]
         if isinstance(rigs, RigParams):
             if n < 1:
                 raise ValueError(f"n = {n}: expected at least 1 rig")

@@ -226,9 +226,9 @@ sensors:
   mru_pitch_noise: 3.5e-4            # rad, std (0.02 deg: Kongsberg Seatex MRU 5, roll and pitch
                                      # accuracy 0.02 deg RMS)
   mru_pitch_rate_noise: 1.0e-3       # rad/s, std (assumed)
-  # --- latency and the inner loops' sensing (docs/model.md §8). The 1 kHz drive reads the
+  # --- latency and the inner loops' sensing (docs/model.md §8). The drive reads the
   # joints, rates and pressures through these; every value at 0 gives ideal, undelayed sensing.
-  # Delays are whole physics steps (rounded) inside the kernel, at most 31 steps; the MRU's
+  # Delays are read between physics steps (linearly interpolated), at most 30 steps; the MRU's
   # heave is delayed exactly (it is analytic in time).
   encoder_latency: 1.0e-3            # s: one 1 ms EtherCAT cycle from sampling to the drive's
                                      # computation (SEW-Eurodrive, EtherCAT manual, "devices
