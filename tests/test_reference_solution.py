@@ -29,10 +29,17 @@ from _reference import (
     kernel_run,
     reference_run,
 )
+from heave_gym.envs.randomization import (
+    DEFAULT_RANDOMIZATION,
+    Randomization,
+    RandomizationRanges,
+)
 from heave_gym.model.layout import S_QD, S_U, pack_params
-from heave_gym.params import load_rig
+from heave_gym.params import RigParams, load_rig
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import PHYSICS_RATE
+from heave_gym.sim.simulator import PHYSICS_RATE, screen_states
+from heave_gym.sim.simulator import TIERS as TIERS_BY_NAME
+from heave_gym.sim.stiffness import fastest_modes
 
 # Physics rates (Hz) per tier: the production rate (PHYSICS_RATE), a finer one and, for the
 # hydraulic tier, 500 Hz; each reuses the same cached reference, a kernel run costs
@@ -124,6 +131,45 @@ def test_kernel_matches_radau_short(tier: str, case: str, rate: float) -> None:
 def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
     """The issue's requirement: 10 s of open-loop excitation per tier, still and heaving."""
     _check_kernel(tier, case, LONG_STEPS, rate)
+
+
+def _stiffest_draw(tier: str) -> RigParams:
+    """Of 200 seeded draws of the default randomisation ranges, the rig whose fastest mode at
+    rest comes nearest RK4's limit at the tier's physics rate (h|λ| / limit 0.67 hydraulic,
+    0.58 kinematic, ``benchmarks/stiffness.py``), with the experiment's valve delay."""
+    ranges = Randomization(RandomizationRanges(DEFAULT_RANDOMIZATION), RIG)
+    rng = np.random.default_rng(0)
+    rate, tier_id = PHYSICS_RATE[tier], TIERS_BY_NAME[tier]
+
+    def margin(rig: RigParams) -> float:
+        p = pack_params(rig)
+        rest = screen_states(p, tier_id)["at rest mid-range"]
+        mode = fastest_modes(p, rest, tier_id, 1.0 / rate)[0]
+        return mode.h_lambda / mode.limit
+
+    draws = [ranges.draw(rng)[0] for _ in range(200)]
+    stiffest = max(draws, key=margin)
+    # the draw's own valve latency (0-2 ms) falls between physics steps, where the kernel
+    # interpolates and the reference switches exactly; the experiment's 10 ms does not
+    sensors = stiffest.sensors.model_copy(update={"valve_command_latency": 10.0e-3})
+    return stiffest.model_copy(update={"sensors": sensors})
+
+
+@pytest.mark.parametrize("tier", TIERS)
+def test_kernel_matches_radau_on_the_stiffest_randomised_rig(tier: str) -> None:
+    """1 s of the still experiment on the randomisation's stiffest rig at the production rate
+    (measured: hydraulic 3.4e-3 mm, 2.4e-4°, 0.053 % of supply; kinematic 1.1e-2 mm, 2.3e-4°,
+    0.014 %)."""
+    rig = _stiffest_draw(tier)
+    p = pack_params(rig)
+    case = CASES["still"]
+    ref = reference_run(p, tier, case, SHORT_STEPS)
+    run = kernel_run(rig, tier, PHYSICS_RATE[tier], case, SHORT_STEPS)
+    assert not run.diag[:, [kernel.D_STOP, kernel.D_RELIEF, kernel.D_SATURATION]].any()
+    err = compare(p, tier, run.states, ref.states, case)
+    assert err.tool_point <= TOOL_POINT_TOL, err.summary()
+    assert err.q4 <= Q4_TOL, err.summary()
+    assert err.pressure <= PRESSURE_TOL * err.supply, err.summary()
 
 
 def test_excitation_heave_matches_what_the_kernel_is_given() -> None:
