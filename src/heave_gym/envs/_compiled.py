@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 
 from heave_gym.envs.layouts import N_POSE_OBSERVATION, OBS, K, R, T, scaled
 from heave_gym.model import sensors
@@ -28,7 +29,16 @@ from heave_gym.model.layout import (
     S_U,
 )
 from heave_gym.model.platform import base_pose_at
-from heave_gym.sim.kernel import D_RELIEF, D_SATURATION, D_STOP
+from heave_gym.sim.kernel import (
+    D_NONFINITE,
+    D_RELIEF,
+    D_SATURATION,
+    D_STOP,
+    D_SUPPLY_ENERGY,
+    advance,
+    advance_parallel,
+    joint_rates_exceed,
+)
 
 REF_HOLD = 0
 REF_LINE = 1
@@ -313,3 +323,143 @@ def post_step(
         costs[i, K.pressure_relief] = 1.0 if diag[i, D_RELIEF] > 0.0 else 0.0
         costs[i, K.valve_saturation] = 1.0 if diag[i, D_SATURATION] > 0.0 else 0.0
         costs[i, K.pendulum_angle] = 1.0 if abs(swing) > cost_angle else 0.0
+
+
+# --- the fused control step -----------------------------------------------------------------
+# What env_step reports (its return value).
+STEP_OK = 0
+STEP_BAD_ACTION = 1  # a NaN or infinite action value: nothing advanced, the checked path names it
+STEP_NONFINITE = 2  # a row's physics state became non-finite (kernel diag D_NONFINITE)
+STEP_OUT_OF_BOUNDS = 3  # a joint rate beyond its bound (CraneBatch's PhysicalBoundsError)
+
+
+@structref.register
+class StepArraysType(types.StructRef):
+    """The numba type of :class:`StepArrays`."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+class StepArrays(structref.StructRefProxy):
+    """Every array (and setting) one control step of a ``CraneTask`` reads or writes, in one
+    object, so that :func:`env_step` is called with two arguments instead of some fifty.
+
+    Numba unboxes each array argument of a call (≈ 0.05 µs each, and the dispatcher's type
+    look-up as much again); a structure is one pointer. The fields reference the task's and
+    its ``CraneBatch``'s own arrays (no copies): whatever Python writes into those arrays the
+    step sees, but an array the batch *replaces* (``CraneBatch.set_heave`` pads the motion
+    arrays) needs a new :class:`StepArrays`. Build it with :func:`new_step_arrays`.
+    """
+
+
+STEP_FIELDS = (
+    # CraneBatch: the kernel's arrays and settings (kernel.advance's arguments)
+    "state", "servo_state", "plant", "nominal", "gains", "heave_amp", "heave_omega",
+    "heave_phase", "surge_pitch", "command", "mode", "tier", "time", "dt", "n_sub", "diag",
+    "sense", "noise_keys", "drive_noise", "rate_bound",
+    # CraneTask: post_step's arrays and settings
+    "nominal_plant", "in_plane", "keys", "steps", "imu_bias", "sensor_vec", "sensor_noise",
+    "ref", "center", "scale", "bound", "previous_action", "weights", "scales", "cost_angle",
+    "rows", "measurement", "observation", "truth", "terms", "costs",
+    # the action path and the step's outcome
+    "action_scale", "clipped", "was_clipped", "clipped_actions", "max_angle", "max_error",
+    "max_steps", "reward", "cost", "terminated", "truncated", "supply_energy",
+)  # fmt: skip
+structref.define_proxy(StepArrays, StepArraysType, STEP_FIELDS)
+
+
+@njit(cache=True)
+def new_step_arrays(
+    state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
+    surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys, drive_noise,
+    rate_bound, nominal_plant, in_plane, keys, steps, imu_bias, sensor_vec,
+    sensor_noise, ref, center, scale, bound, previous_action, weights, scales, cost_angle,
+    rows, measurement, observation, truth, terms, costs, action_scale, clipped, was_clipped,
+    clipped_actions, max_angle, max_error, max_steps, reward, cost, terminated, truncated,
+    supply_energy,
+):  # type: ignore[no-untyped-def]  # fmt: skip
+    """A :class:`StepArrays` of the given fields, in the order of :data:`STEP_FIELDS`
+    (compiled and cached, so that building one costs microseconds, not a compilation)."""
+    return StepArrays(
+        state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
+        surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys,
+        drive_noise, rate_bound, nominal_plant, in_plane, keys, steps, imu_bias,
+        sensor_vec, sensor_noise, ref, center, scale, bound, previous_action, weights, scales,
+        cost_angle, rows, measurement, observation, truth, terms, costs, action_scale, clipped,
+        was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost,
+        terminated, truncated, supply_energy,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def env_step(s: StepArrays, action: np.ndarray, clip: bool, parallel: bool) -> int:
+    """One control step of every row of a task, in one compiled call; returns a ``STEP_*``.
+
+    With ``clip`` the agent's ``action`` ((N, dim) or (dim,) for one row, any real dtype) is
+    clipped to [−1, 1] into ``s.clipped`` and scaled into the kernel's ``s.command`` as
+    :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
+    Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
+    already written and ``action`` is not read. Then, as ``CraneBatch.step``: the kernel
+    (``advance``, or ``advance_parallel`` with ``parallel``) over one control period, the
+    clock, and the checks for a non-finite state and joint rates beyond their bounds (which
+    return at once, leaving the rest of the step undone, for the caller to raise the
+    batch's error); then as ``CraneTask.step``: the step counters, :func:`post_step`, the
+    previous action and :func:`step_outcome` into ``s.reward`` … ``s.truncated``, and each
+    row's supply energy (J) into ``s.supply_energy``.
+    """
+    n, dim = s.clipped.shape
+    if clip:
+        flat = action.ravel()
+        scale = s.action_scale
+        for i in range(n):
+            flag = False
+            for k in range(dim):
+                value = float(flat[i * dim + k])
+                if not math.isfinite(value):
+                    return STEP_BAD_ACTION
+                bounded = min(max(value, -1.0), 1.0)
+                flag = flag or bounded != value
+                s.clipped[i, k] = bounded
+                s.command[i, k] = bounded * scale[k]
+            for k in range(dim, 3):
+                s.command[i, k] = 0.0
+            s.was_clipped[i] = flag
+    if parallel:
+        advance_parallel(
+            s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
+            s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
+            s.diag, s.sense, s.noise_keys, s.drive_noise,
+        )  # fmt: skip
+    else:
+        advance(
+            s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
+            s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
+            s.diag, s.sense, s.noise_keys, s.drive_noise,
+        )  # fmt: skip
+    period = s.n_sub * s.dt  # s, as CraneBatch.step advances its clock
+    for i in range(n):
+        s.time[i] += period
+    for i in range(n):
+        if s.diag[i, D_NONFINITE] != 0.0:
+            return STEP_NONFINITE
+    if joint_rates_exceed(s.state, s.rate_bound):
+        return STEP_OUT_OF_BOUNDS
+    for i in range(n):
+        s.steps[i] += 1
+        s.clipped_actions[i] += s.was_clipped[i]
+    post_step(
+        s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega, s.heave_phase,
+        s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias, s.sensor_vec,
+        s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped, s.previous_action,
+        s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt, s.rows, s.measurement,
+        s.observation, s.truth, s.terms, s.costs,
+    )  # fmt: skip
+    s.previous_action[:] = s.clipped
+    step_outcome(
+        s.truth, s.terms, s.costs, s.steps, s.max_angle, s.max_error, s.max_steps, s.reward,
+        s.cost, s.terminated, s.truncated,
+    )  # fmt: skip
+    for i in range(n):
+        s.supply_energy[i] = s.diag[i, D_SUPPLY_ENERGY]
+    return STEP_OK

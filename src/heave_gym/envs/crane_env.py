@@ -81,15 +81,17 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         return self.task.observation[0].copy(), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        result = self.task.step(action)
-        info = self.task.row_info(0, result)
+        task = self.task
+        task.advance(action)
+        info = task.step_info(0)
         if self.render_mode == "human":
             self.render()
+        # a copy: the task overwrites its observation row at the next step
         return (
-            self.task.observation[0].copy(),
-            float(result["reward"][0]),
-            bool(result["terminated"][0]),
-            bool(result["truncated"][0]),
+            task.observation[0].copy(),
+            float(task.reward[0]),
+            bool(task.terminated[0]),
+            bool(task.truncated[0]),
             info,
         )
 

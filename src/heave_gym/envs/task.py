@@ -10,13 +10,25 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
 from gymnasium.error import ResetNeeded
+from numba import get_num_threads
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
-from heave_gym.envs._compiled import clip_and_scale, post_step, step_outcome
+from heave_gym.envs._compiled import (
+    STEP_BAD_ACTION,
+    STEP_NONFINITE,
+    STEP_OK,
+    StepArrays,
+    clip_and_scale,
+    env_step,
+    new_step_arrays,
+    post_step,
+    step_outcome,
+)
 from heave_gym.envs.config import ACTION_MODES, MODEL_TIERS, EnvConfig, RewardWeights
 from heave_gym.envs.layouts import (
     COST_TERMS,
@@ -29,9 +41,19 @@ from heave_gym.envs.layouts import (
 from heave_gym.envs.scenarios import reference_vector
 from heave_gym.model import sensors
 from heave_gym.model.kinematics import inverse_kinematics
+from heave_gym.model.layout import S_QD
 from heave_gym.params import AnalyticParams, RigParams, ServoParams
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import CraneBatch, NonFiniteStateError
+from heave_gym.sim.simulator import (
+    CYLINDER_NAMES,
+    JOINT_RATE_FACTOR,
+    JOINT_RATE_NAMES,
+    PARALLEL_MIN_ROWS,
+    CraneBatch,
+    NonFiniteStateError,
+    PhysicalBoundsError,
+    _likely_cause,
+)
 
 __all__ = [
     "ACTION_MODES",
@@ -53,6 +75,15 @@ _INFO_KEYS = (
     "supply_energy",
 )
 """The keys of :meth:`CraneTask.row_info`, besides ``randomized``."""
+_SCALAR_TRUTH = tuple((name, start) for name, start, width in _TRUTH_SPANS if width == 1)
+"""(name, column) of the truth fields that are one float."""
+_ARRAY_TRUTH = tuple(
+    (name, start, start + width) for name, start, width in _TRUTH_SPANS if width > 1
+)
+"""(name, first column, end column) of the truth fields that are arrays."""
+_SCALAR_TRUTH_KEYS = tuple(name for name, _ in _SCALAR_TRUTH)
+_SCALAR_TRUTH_VALUES = itemgetter(*(start for _, start in _SCALAR_TRUTH))
+"""The one-float truth fields' values from a row of truth as a list."""
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
@@ -184,6 +215,13 @@ class CraneTask:
         self._weights = self.reward_weights.weight_vector()
         self._scales = self.reward_weights.scale_vector()
         self._reference_vector = reference_vector(self.scenario.reference)
+        # the fused step's outcome, overwritten by each advance() (read them before the next)
+        self.reward = np.zeros(n)
+        self.cost = np.zeros(n)
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+        self.supply_energy = np.zeros(n)
+        self._step_arrays: StepArrays | None = None  # built at the first step after a reset
 
     # --- reset ----------------------------------------------------------------------------
     def reset_row(self, row: int, rng: np.random.Generator) -> None:
@@ -213,6 +251,8 @@ class CraneTask:
         self.terms[row] = 0.0
         self.costs[row] = 0.0
         self.started[row] = True
+        # a reset may replace the batch's motion arrays (padding) and re-read the settings
+        self._step_arrays = None
 
     # --- step -----------------------------------------------------------------------------
     def validate_action(self, action: object) -> tuple[np.ndarray, np.ndarray]:
@@ -293,13 +333,128 @@ class CraneTask:
         assert self.residual_law is not None
         return self.residual_law.command(self.layout.decode(self.observation), self._columns)
 
-    def step(self, action: object) -> dict[str, Any]:
-        """Advance all rows one control period; return per-row step results (arrays).
+    def advance(self, action: object) -> None:
+        """Advance all rows one control period: the fused compiled step (:func:`~heave_gym.
+        envs._compiled.env_step`) for a float array of the expected shape, the checked path
+        (:meth:`validate_action`, :meth:`physical_command`, then the same step) for anything
+        else. The outcome is in :attr:`reward`, :attr:`cost`, :attr:`terminated`,
+        :attr:`truncated`, :attr:`supply_energy` (J) and the clipped flags
+        :attr:`action_clipped`, until the next call.
 
         Raises
         ------
         gymnasium.error.ResetNeeded
             If a row has not been reset since the task was built.
+        ValueError
+            For a bad action (:meth:`validate_action` says what is wrong with it).
+        NonFiniteStateError
+            ``CraneBatch.step``'s error (or its :class:`PhysicalBoundsError`), with the agent's
+            action added; the episode cannot continue.
+        """
+        if not self.started.all():
+            raise ResetNeeded(
+                "step() before reset(): call reset() first (the rows "
+                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
+            )
+        arrays = self._step_arrays
+        if arrays is None:
+            arrays = self._step_arrays = self._new_step_arrays()
+        # threads pay off only for batches, and only with more than one
+        parallel = self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1
+        status = STEP_BAD_ACTION
+        if (
+            self.residual_law is None
+            and type(action) is np.ndarray
+            and action.dtype in _FLOAT_DTYPES
+            and action.shape in self._action_shapes
+        ):
+            status = env_step(arrays, action, True, parallel)
+        if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
+            fast = self._fast_command(action)
+            if fast is None:
+                clipped, was_clipped = self.validate_action(action)  # raises for a bad action
+                self._clipped[:] = clipped
+                self._was_clipped[:] = was_clipped
+                self.batch.command[:] = self.physical_command(clipped)
+            status = env_step(arrays, self._clipped, False, parallel)
+        if status != STEP_OK:
+            error = self._physics_error(status)
+            raise type(error)(  # keeps PhysicalBoundsError's type
+                f"{error}; agent action {self._clipped.tolist()} "
+                f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
+            ) from error
+
+    @property
+    def action_clipped(self) -> np.ndarray:
+        """(N,) bool: which rows' last action left [-1, 1] (overwritten by each step)."""
+        return self._was_clipped
+
+    def step(self, action: object) -> dict[str, Any]:
+        """Advance all rows one control period (:meth:`advance`); return per-row step results:
+        new arrays ``reward``, ``terminated``, ``truncated``, ``cost``, ``action_clipped`` and
+        ``supply_energy`` (J), the caller's to change.
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            If a row has not been reset since the task was built.
+        """
+        self.advance(action)
+        return {
+            "reward": self.reward.copy(),
+            "terminated": self.terminated.copy(),
+            "truncated": self.truncated.copy(),
+            "cost": self.cost.copy(),
+            "action_clipped": self._was_clipped.copy(),
+            "supply_energy": self.supply_energy.copy(),
+        }
+
+    def _new_step_arrays(self) -> StepArrays:
+        """The fused step's view of this task's and its batch's arrays (no copies)."""
+        b = self.batch
+        return new_step_arrays(
+            b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
+            b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
+            b.n_sub, b.diag, b.sense, b.noise_keys, bool(b.sensor_noise), b.rate_bound,
+            self.nominal_plant, self.in_plane, self.keys, self.steps, self.imu_bias,
+            self.sensor_vec, bool(self.sensor_noise), self._reference_vector, self.layout.center,
+            self.layout.scale, OBSERVATION_BOUND, self.previous_action, self._weights,
+            self._scales, self.cost_pendulum_angle, self._all_rows, self.measurement,
+            self.observation, self.truth, self.terms, self.costs, self._action_scale,
+            self._clipped, self._was_clipped, self.clipped_actions, self.max_pendulum_angle,
+            self.max_tool_point_error, int(self.max_steps), self.reward, self.cost,
+            self.terminated, self.truncated, self.supply_energy,
+        )  # fmt: skip
+
+    def _physics_error(self, status: int) -> NonFiniteStateError:
+        """The error ``CraneBatch.step`` raises for the fused step's ``status`` (a non-finite
+        state, or a joint rate beyond its bound), with the same message."""
+        b = self.batch
+        mode = self.kernel_mode
+        if status == STEP_NONFINITE:
+            row = int(np.flatnonzero(b.diag[:, kernel.D_NONFINITE])[0])
+            return NonFiniteStateError(
+                f"non-finite physics state in rig {row} at t = {b.time[row]:.4f} s; last "
+                f"finite state {np.array2string(b.state[row], precision=6)}, command "
+                f"{b.command[row].tolist()} (mode {mode}); "
+                + _likely_cause(b.plant[row], b.tier, b.physics_rate)
+            )
+        ratio = np.abs(b.state[:, S_QD : S_QD + 3]) / b.rate_bound
+        row, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        value = b.state[row, S_QD + j]
+        return PhysicalBoundsError(
+            f"rig {row} left its physical bounds at t = {b.time[row]:.4f} s: "
+            f"{JOINT_RATE_NAMES[j]} = {value:.4g}, beyond the bound "
+            f"{b.rate_bound[row, j]:.4g} ({JOINT_RATE_FACTOR:g} x the fastest the "
+            f"{CYLINDER_NAMES[j]} valve can drive it); state "
+            f"{np.array2string(b.state[row], precision=6)}, command "
+            f"{b.command[row].tolist()} (mode {mode}); "
+            + _likely_cause(b.plant[row], b.tier, b.physics_rate)
+        )
+
+    def step_checked(self, action: object) -> dict[str, Any]:
+        """:meth:`step` as separate calls (the action checks, ``CraneBatch.step``, post_step,
+        step_outcome): the reference the fused step is tested against (tests/test_step_path.py).
         """
         if not self.started.all():
             raise ResetNeeded(
@@ -399,7 +554,36 @@ class CraneTask:
         when, with randomisation on, ``info["randomized"]`` holds the episode's drawn
         parameters ``{path: value}`` (SI units).
         """
-        return self.row_infos(result, rows=[row])[0]
+        if result is None:
+            info = self._row_info(row, False, 0.0)
+            if self.randomization is not None:
+                info["randomized"] = dict(self.drawn[row])
+            return info
+        clipped = bool(result["action_clipped"][row])
+        return self._row_info(row, clipped, float(result["supply_energy"][row]))
+
+    def step_info(self, row: int) -> dict[str, Any]:
+        """:meth:`row_info` of ``row`` after :meth:`advance` (its clipped flag and supply
+        energy are the last step's)."""
+        return self._row_info(row, bool(self._was_clipped[row]), float(self.supply_energy[row]))
+
+    def _row_info(self, row: int, clipped: bool, supply_energy: float) -> dict[str, Any]:
+        """The info dict of ``row`` with as few Python operations as the keys allow: one copy
+        and one ``tolist`` of its truth row (the arrays are views of the copy, so later steps
+        do not change them), the keys in :data:`_INFO_KEYS` order."""
+        truth = self.truth[row].copy()
+        info: dict[str, Any] = dict.fromkeys(_INFO_KEYS)  # fixes the key order
+        info.update(zip(_SCALAR_TRUTH_KEYS, _SCALAR_TRUTH_VALUES(truth.tolist()), strict=True))
+        for name, start, end in _ARRAY_TRUTH:
+            info[name] = truth[start:end]
+        info["reward_terms"] = dict(zip(REWARD_NAMES, self.terms[row].tolist(), strict=True))
+        costs = self.costs[row].tolist()
+        info["cost"] = sum(costs, 0.0)  # the terms are 0 or 1: exact in any order
+        info["cost_terms"] = dict(zip(COST_NAMES, costs, strict=True))
+        info["action_clipped"] = clipped
+        info["n_actions_clipped"] = int(self.clipped_actions[row])
+        info["supply_energy"] = supply_energy
+        return info
 
     def row_infos(
         self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None
