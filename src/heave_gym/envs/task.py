@@ -223,6 +223,13 @@ class CraneTask:
         self.supply_energy = np.zeros(n)
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and deepcopy without the fused step's structure: it points at this task's
+        arrays (a copy's must point at its own), and the copy rebuilds it at its next step."""
+        state = self.__dict__.copy()
+        state["_step_arrays"] = None
+        return state
+
     # --- reset ----------------------------------------------------------------------------
     def reset_row(self, row: int, rng: np.random.Generator) -> None:
         """Start a new episode on ``row`` drawing everything random from ``rng``."""
