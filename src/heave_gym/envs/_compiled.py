@@ -36,7 +36,6 @@ from heave_gym.sim.kernel import (
     D_STOP,
     D_SUPPLY_ENERGY,
     advance,
-    advance_parallel,
     joint_rates_exceed,
 )
 
@@ -393,20 +392,21 @@ def new_step_arrays(
 
 
 @njit(cache=True)
-def env_step(s: StepArrays, action: np.ndarray, clip: bool, parallel: bool) -> int:
+def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) -> int:
     """One control step of every row of a task, in one compiled call; returns a ``STEP_*``.
 
     With ``clip`` the agent's ``action`` ((N, dim) or (dim,) for one row, any real dtype) is
     clipped to [−1, 1] into ``s.clipped`` and scaled into the kernel's ``s.command`` as
     :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
     Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
-    already written and ``action`` is not read. Then, as ``CraneBatch.step``: the kernel
-    (``advance``, or ``advance_parallel`` with ``parallel``) over one control period, the
-    clock, and the checks for a non-finite state and joint rates beyond their bounds (which
-    return at once, leaving the rest of the step undone, for the caller to raise the
-    batch's error); then as ``CraneTask.step``: the step counters, :func:`post_step`, the
-    previous action and :func:`step_outcome` into ``s.reward`` … ``s.truncated``, and each
-    row's supply energy (J) into ``s.supply_energy``.
+    already written and ``action`` is not read. Then, as ``CraneBatch.step``: the serial
+    kernel (``advance``) over one control period unless not ``run_kernel`` (the caller ran
+    ``advance_parallel``, which a cached function cannot call: its cache entry crashes when
+    loaded), the clock, and the checks for a non-finite state and joint rates beyond their
+    bounds (which return at once, leaving the rest of the step undone, for the caller to
+    raise the batch's error); then as ``CraneTask.step``: the step counters,
+    :func:`post_step`, the previous action and :func:`step_outcome` into ``s.reward`` …
+    ``s.truncated``, and each row's supply energy (J) into ``s.supply_energy``.
     """
     n, dim = s.clipped.shape
     if clip:
@@ -425,13 +425,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, parallel: bool) -> i
             for k in range(dim, 3):
                 s.command[i, k] = 0.0
             s.was_clipped[i] = flag
-    if parallel:
-        advance_parallel(
-            s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
-            s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
-            s.diag, s.sense, s.noise_keys, s.drive_noise,
-        )  # fmt: skip
-    else:
+    if run_kernel:
         advance(
             s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
             s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,

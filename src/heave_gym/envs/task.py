@@ -75,15 +75,25 @@ _INFO_KEYS = (
     "supply_energy",
 )
 """The keys of :meth:`CraneTask.row_info`, besides ``randomized``."""
-_SCALAR_TRUTH = tuple((name, start) for name, start, width in _TRUTH_SPANS if width == 1)
-"""(name, column) of the truth fields that are one float."""
 _ARRAY_TRUTH = tuple(
     (name, start, start + width) for name, start, width in _TRUTH_SPANS if width > 1
 )
 """(name, first column, end column) of the truth fields that are arrays."""
-_SCALAR_TRUTH_KEYS = tuple(name for name, _ in _SCALAR_TRUTH)
-_SCALAR_TRUTH_VALUES = itemgetter(*(start for _, start in _SCALAR_TRUTH))
-"""The one-float truth fields' values from a row of truth as a list."""
+
+
+def _info_order() -> list[int]:
+    """Where each of :data:`_INFO_KEYS`' values sits in the list ``CraneTask._row_info``
+    assembles: a truth row's columns, then the array fields' views, then the other six."""
+    arrays = [name for name, _, _ in _ARRAY_TRUTH]
+    order = [
+        start if width == 1 else N_TRUTH + arrays.index(name) for name, start, width in _TRUTH_SPANS
+    ]
+    tail = N_TRUTH + len(arrays)
+    return order + list(range(tail, tail + len(_INFO_KEYS) - len(order)))
+
+
+_INFO_VALUES = itemgetter(*_info_order())
+"""The values of :data:`_INFO_KEYS`, in order, from ``CraneTask._row_info``'s list."""
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
@@ -358,38 +368,51 @@ class CraneTask:
             ``CraneBatch.step``'s error (or its :class:`PhysicalBoundsError`), with the agent's
             action added; the episode cannot continue.
         """
-        if not self.started.all():
-            raise ResetNeeded(
-                "step() before reset(): call reset() first (the rows "
-                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
-            )
         arrays = self._step_arrays
-        if arrays is None:
+        if arrays is None:  # the first step since a reset (rows never lose their episode)
+            if not self.started.all():
+                raise ResetNeeded(
+                    "step() before reset(): call reset() first (the rows "
+                    f"{np.flatnonzero(~self.started).tolist()} have no episode)"
+                )
             arrays = self._step_arrays = self._new_step_arrays()
         # threads pay off only for batches, and only with more than one
-        parallel = self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1
-        status = STEP_BAD_ACTION
-        if (
-            self.residual_law is None
-            and type(action) is np.ndarray
-            and action.dtype in _FLOAT_DTYPES
-            and action.shape in self._action_shapes
-        ):
-            status = env_step(arrays, action, True, parallel)
-        if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
-            fast = self._fast_command(action)
-            if fast is None:
-                clipped, was_clipped = self.validate_action(action)  # raises for a bad action
-                self._clipped[:] = clipped
-                self._was_clipped[:] = was_clipped
-                self.batch.command[:] = self.physical_command(clipped)
-            status = env_step(arrays, self._clipped, False, parallel)
+        if self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1:
+            self._write_command(action)
+            b = self.batch
+            kernel.advance_parallel(
+                b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
+                b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
+                b.n_sub, b.diag, b.sense, b.noise_keys, b.sensor_noise,
+            )  # fmt: skip
+            status = env_step(arrays, self._clipped, False, False)
+        else:
+            status = STEP_BAD_ACTION
+            if (
+                self.residual_law is None
+                and type(action) is np.ndarray
+                and action.dtype in _FLOAT_DTYPES
+                and action.shape in self._action_shapes
+            ):
+                status = env_step(arrays, action, True, True)
+            if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
+                self._write_command(action)
+                status = env_step(arrays, self._clipped, False, True)
         if status != STEP_OK:
             error = self._physics_error(status)
             raise type(error)(  # keeps PhysicalBoundsError's type
                 f"{error}; agent action {self._clipped.tolist()} "
                 f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
             ) from error
+
+    def _write_command(self, action: object) -> None:
+        """Clip and scale ``action`` into the fused step's buffers and the kernel's command:
+        the compiled :meth:`_fast_command` where it can, the checked path otherwise."""
+        if self._fast_command(action) is None:
+            clipped, was_clipped = self.validate_action(action)  # raises for a bad action
+            self._clipped[:] = clipped
+            self._was_clipped[:] = was_clipped
+            self.batch.command[:] = self.physical_command(clipped)
 
     @property
     def action_clipped(self) -> np.ndarray:
@@ -577,20 +600,20 @@ class CraneTask:
     def _row_info(self, row: int, clipped: bool, supply_energy: float) -> dict[str, Any]:
         """The info dict of ``row`` with as few Python operations as the keys allow: one copy
         and one ``tolist`` of its truth row (the arrays are views of the copy, so later steps
-        do not change them), the keys in :data:`_INFO_KEYS` order."""
+        do not change them), the values put in :data:`_INFO_KEYS` order by one look-up."""
         truth = self.truth[row].copy()
-        info: dict[str, Any] = dict.fromkeys(_INFO_KEYS)  # fixes the key order
-        info.update(zip(_SCALAR_TRUTH_KEYS, _SCALAR_TRUTH_VALUES(truth.tolist()), strict=True))
-        for name, start, end in _ARRAY_TRUTH:
-            info[name] = truth[start:end]
-        info["reward_terms"] = dict(zip(REWARD_NAMES, self.terms[row].tolist(), strict=True))
+        values: list[Any] = truth.tolist()
+        values += [truth[start:end] for _, start, end in _ARRAY_TRUTH]
         costs = self.costs[row].tolist()
-        info["cost"] = sum(costs, 0.0)  # the terms are 0 or 1: exact in any order
-        info["cost_terms"] = dict(zip(COST_NAMES, costs, strict=True))
-        info["action_clipped"] = clipped
-        info["n_actions_clipped"] = int(self.clipped_actions[row])
-        info["supply_energy"] = supply_energy
-        return info
+        values += (
+            dict(zip(REWARD_NAMES, self.terms[row].tolist(), strict=True)),
+            sum(costs, 0.0),  # the terms are 0 or 1: exact in any order
+            dict(zip(COST_NAMES, costs, strict=True)),
+            clipped,
+            int(self.clipped_actions[row]),
+            supply_energy,
+        )
+        return dict(zip(_INFO_KEYS, _INFO_VALUES(values), strict=True))
 
     def row_infos(
         self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None
