@@ -363,7 +363,7 @@ STEP_FIELDS = (
     "rows", "measurement", "observation", "truth", "terms", "costs",
     # the action path and the step's outcome
     "action_scale", "clipped", "was_clipped", "clipped_actions", "max_angle", "max_error",
-    "max_steps", "reward", "cost", "terminated", "truncated", "supply_energy",
+    "max_steps", "reward", "cost", "terminated", "truncated", "supply_energy", "info",
 )  # fmt: skip
 structref.define_proxy(StepArrays, StepArraysType, STEP_FIELDS)
 
@@ -376,7 +376,7 @@ def new_step_arrays(
     sensor_noise, ref, center, scale, bound, previous_action, weights, scales, cost_angle,
     rows, measurement, observation, truth, terms, costs, action_scale, clipped, was_clipped,
     clipped_actions, max_angle, max_error, max_steps, reward, cost, terminated, truncated,
-    supply_energy,
+    supply_energy, info,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """A :class:`StepArrays` of the given fields, in the order of :data:`STEP_FIELDS`
     (compiled and cached, so that building one costs microseconds, not a compilation)."""
@@ -387,7 +387,7 @@ def new_step_arrays(
         sensor_vec, sensor_noise, ref, center, scale, bound, previous_action, weights, scales,
         cost_angle, rows, measurement, observation, truth, terms, costs, action_scale, clipped,
         was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost,
-        terminated, truncated, supply_energy,
+        terminated, truncated, supply_energy, info,
     )  # fmt: skip
 
 
@@ -456,4 +456,43 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
     )  # fmt: skip
     for i in range(n):
         s.supply_energy[i] = s.diag[i, D_SUPPLY_ENERGY]
+    info_rows(
+        s.truth, s.terms, s.cost, s.costs, s.was_clipped, s.clipped_actions, s.supply_energy,
+        s.info,
+    )  # fmt: skip
     return STEP_OK
+
+
+@njit(cache=True)
+def info_rows(
+    truth: np.ndarray,
+    terms: np.ndarray,
+    cost: np.ndarray,
+    costs: np.ndarray,
+    clipped: np.ndarray,
+    n_clipped: np.ndarray,
+    supply_energy: np.ndarray,
+    info: np.ndarray,
+) -> None:
+    """Each row's info values side by side in ``info`` (N, N_TRUTH + n_terms + 1 + n_costs +
+    3), in the order of the info dict's keys: truth, reward terms, cost, cost terms, clipped
+    (0/1), clipped count, supply energy (J); one ``tolist`` then gives a row's values."""
+    n_truth = truth.shape[1]
+    n_terms = terms.shape[1]
+    n_costs = costs.shape[1]
+    for i in range(truth.shape[0]):
+        k = 0
+        for c in range(n_truth):
+            info[i, k] = truth[i, c]
+            k += 1
+        for c in range(n_terms):
+            info[i, k] = terms[i, c]
+            k += 1
+        info[i, k] = cost[i]
+        k += 1
+        for c in range(n_costs):
+            info[i, k] = costs[i, c]
+            k += 1
+        info[i, k] = 1.0 if clipped[i] else 0.0
+        info[i, k + 1] = n_clipped[i]
+        info[i, k + 2] = supply_energy[i]

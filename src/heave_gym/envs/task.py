@@ -81,19 +81,29 @@ _ARRAY_TRUTH = tuple(
 """(name, first column, end column) of the truth fields that are arrays."""
 
 
+_N_INFO = N_TRUTH + len(REWARD_TERMS) + 1 + len(COST_TERMS) + 3
+"""Columns of a row of info values (``_compiled.info_rows``): truth, reward terms, cost, cost
+terms, clipped (0/1), clipped count, supply energy (J)."""
+_TERMS_AT = N_TRUTH  # where the reward terms start in a row of info values
+_COST_AT = _TERMS_AT + len(REWARD_TERMS)
+_COSTS_AT = _COST_AT + 1
+_CLIPPED_AT = _COSTS_AT + len(COST_TERMS)
+
+
 def _info_order() -> list[int]:
-    """Where each of :data:`_INFO_KEYS`' values sits in the list ``CraneTask._row_info``
-    assembles: a truth row's columns, then the array fields' views, then the other six."""
+    """Where each of :data:`_INFO_KEYS`' values sits in the list ``CraneTask._info_from``
+    assembles: a row of info values, then the truth arrays' views, then the two dicts of
+    terms and the clipped flag and count as Python bool and int."""
     arrays = [name for name, _, _ in _ARRAY_TRUTH]
     order = [
-        start if width == 1 else N_TRUTH + arrays.index(name) for name, start, width in _TRUTH_SPANS
+        start if width == 1 else _N_INFO + arrays.index(name) for name, start, width in _TRUTH_SPANS
     ]
-    tail = N_TRUTH + len(arrays)
-    return order + list(range(tail, tail + len(_INFO_KEYS) - len(order)))
+    extra = _N_INFO + len(arrays)  # reward terms, cost terms, clipped, count
+    return [*order, extra, _COST_AT, extra + 1, extra + 2, extra + 3, _N_INFO - 1]
 
 
 _INFO_VALUES = itemgetter(*_info_order())
-"""The values of :data:`_INFO_KEYS`, in order, from ``CraneTask._row_info``'s list."""
+"""The values of :data:`_INFO_KEYS`, in order, from ``CraneTask._info_from``'s list."""
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
@@ -231,6 +241,7 @@ class CraneTask:
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
         self.supply_energy = np.zeros(n)
+        self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
 
     def __getstate__(self) -> dict[str, Any]:
@@ -453,7 +464,7 @@ class CraneTask:
             self.observation, self.truth, self.terms, self.costs, self._action_scale,
             self._clipped, self._was_clipped, self.clipped_actions, self.max_pendulum_angle,
             self.max_tool_point_error, int(self.max_steps), self.reward, self.cost,
-            self.terminated, self.truncated, self.supply_energy,
+            self.terminated, self.truncated, self.supply_energy, self._info,
         )  # fmt: skip
 
     def _physics_error(self, status: int) -> NonFiniteStateError:
@@ -585,35 +596,39 @@ class CraneTask:
         parameters ``{path: value}`` (SI units).
         """
         if result is None:
-            info = self._row_info(row, False, 0.0)
-            if self.randomization is not None:
-                info["randomized"] = dict(self.drawn[row])
-            return info
-        clipped = bool(result["action_clipped"][row])
-        return self._row_info(row, clipped, float(result["supply_energy"][row]))
+            clipped, energy = 0.0, 0.0
+        else:
+            clipped = float(result["action_clipped"][row])
+            energy = float(result["supply_energy"][row])
+        costs = self.costs[row]
+        values = np.concatenate(
+            (self.truth[row], self.terms[row], [costs.sum()], costs,
+             [clipped, self.clipped_actions[row], energy])
+        )  # fmt: skip
+        info = self._info_from(values)
+        if result is None and self.randomization is not None:
+            info["randomized"] = dict(self.drawn[row])
+        return info
 
     def step_info(self, row: int) -> dict[str, Any]:
-        """:meth:`row_info` of ``row`` after :meth:`advance` (its clipped flag and supply
-        energy are the last step's)."""
-        return self._row_info(row, bool(self._was_clipped[row]), float(self.supply_energy[row]))
+        """:meth:`row_info` of ``row`` after :meth:`advance`, from the row of info values the
+        fused step wrote (``_compiled.info_rows``)."""
+        return self._info_from(self._info[row].copy())
 
-    def _row_info(self, row: int, clipped: bool, supply_energy: float) -> dict[str, Any]:
-        """The info dict of ``row`` with as few Python operations as the keys allow: one copy
-        and one ``tolist`` of its truth row (the arrays are views of the copy, so later steps
-        do not change them), the values put in :data:`_INFO_KEYS` order by one look-up."""
-        truth = self.truth[row].copy()
-        values: list[Any] = truth.tolist()
-        values += [truth[start:end] for _, start, end in _ARRAY_TRUTH]
-        costs = self.costs[row].tolist()
-        values += (
-            dict(zip(REWARD_NAMES, self.terms[row].tolist(), strict=True)),
-            sum(costs, 0.0),  # the terms are 0 or 1: exact in any order
-            dict(zip(COST_NAMES, costs, strict=True)),
-            clipped,
-            int(self.clipped_actions[row]),
-            supply_energy,
+    @staticmethod
+    def _info_from(values: np.ndarray) -> dict[str, Any]:
+        """The info dict of a row of info values (a copy the caller does not change: the
+        truth arrays are views of it), in :data:`_INFO_KEYS` order, with one ``tolist`` and
+        one look-up instead of a Python step per field."""
+        items: list[Any] = values.tolist()
+        items += [values[start:end] for _, start, end in _ARRAY_TRUTH]
+        items += (
+            dict(zip(REWARD_NAMES, items[_TERMS_AT:_COST_AT], strict=True)),
+            dict(zip(COST_NAMES, items[_COSTS_AT:_CLIPPED_AT], strict=True)),
+            items[_CLIPPED_AT] != 0.0,
+            int(items[_CLIPPED_AT + 1]),
         )
-        return dict(zip(_INFO_KEYS, _INFO_VALUES(values), strict=True))
+        return dict(zip(_INFO_KEYS, _INFO_VALUES(items), strict=True))
 
     def row_infos(
         self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None
@@ -630,27 +645,27 @@ class CraneTask:
         else:
             index = np.asarray(row_ids, dtype=np.intp)
         truth = self.truth[index].copy()  # one copy: the infos' arrays are views of it
-        values = truth.tolist()
+        count = truth.shape[0]
         columns: list[list[Any]] = []
         for _, start, width in _TRUTH_SPANS:
             if width == 1:
-                columns.append([row[start] for row in values])
-            elif len(values) == 1:  # one view, not list()'s view per row (5x cheaper)
+                columns.append(truth[:, start].tolist())
+            elif count == 1:  # one view, not list()'s view per row (5x cheaper)
                 columns.append([truth[0, start : start + width]])
             else:
                 columns.append(list(truth[:, start : start + width]))
-        terms = self.terms[index].tolist()
         costs = self.costs[index]
-        count = len(values)
+        # zip without strict=True in the per-row loops (it costs 15 % there): every row of
+        # terms has len(REWARD_NAMES) entries, and every column one entry per row, by shape
         columns += [
-            [dict(zip(REWARD_NAMES, row, strict=True)) for row in terms],
+            [dict(zip(REWARD_NAMES, row)) for row in self.terms[index].tolist()],  # noqa: B905
             costs.sum(axis=1).tolist(),
-            [dict(zip(COST_NAMES, row, strict=True)) for row in costs.tolist()],
+            [dict(zip(COST_NAMES, row)) for row in costs.tolist()],  # noqa: B905
             [False] * count if result is None else result["action_clipped"][index].tolist(),
             self.clipped_actions[index].tolist(),
             [0.0] * count if result is None else result["supply_energy"][index].tolist(),
         ]
-        infos = [dict(zip(_INFO_KEYS, row, strict=True)) for row in zip(*columns, strict=True)]
+        infos = [dict(zip(_INFO_KEYS, row)) for row in zip(*columns)]  # noqa: B905
         if result is None and self.randomization is not None:
             for info, row in zip(infos, row_ids, strict=True):
                 info["randomized"] = dict(self.drawn[row])
