@@ -18,11 +18,14 @@ Part 3, batches: env-steps per second of scenario C through
 adapter (:func:`heave_gym.sb3.make_vec_env`, without its ``VecMonitor``), N = 256 by default,
 random actions; numba's threads on every core unless ``NUMBA_NUM_THREADS`` says otherwise.
 
+Part 4, a profile of one single-env step: the physics kernel alone, the fused compiled call
+around it, the info dict, the rest of the env's step and Gymnasium's wrappers (µs and share).
+
 The machine's load (1-minute average, before and after), its core count and the thread
 settings are printed with the tables. Figures are medians over repeats.
 
     python benchmarks/throughput.py                  # every part
-    python benchmarks/throughput.py --part envs      # one part: kernel, envs or vector
+    python benchmarks/throughput.py --part envs      # one part: kernel, envs, vector, profile
     python benchmarks/throughput.py --quick          # fewer repeats
 
 Real-time factor = simulated time / wall time, per rig for the single rig and summed over rows
@@ -225,6 +228,75 @@ def kernel_table(repeats: int, physics_rate: float) -> None:
                 )
 
 
+def step_profile(steps: int, rounds: int) -> None:
+    """Part 4: where one step of ``gym.make("HeaveCrane-ScenarioC-v0")`` (full model, zero
+    actions) goes: the physics kernel alone (``kernel.advance`` on the env's own arrays), the
+    fused compiled call around it (action, post-step bookkeeping, reward, cost, dispatch), the
+    info dict, the rest of the env's ``step`` (observation copy, scalars) and Gymnasium's
+    default wrappers; each timed in its own loop, rounds alternated, medians."""
+    from heave_gym.sim import kernel
+
+    env = gym.make("HeaveCrane-ScenarioC-v0")
+    base = env.unwrapped
+    task = base.task  # type: ignore[attr-defined]
+    batch = task.batch
+    action = np.zeros(env.action_space.shape, np.float32)
+    env.reset(seed=0)
+
+    def loop(call: Callable[[], Any]) -> Callable[[], float]:
+        def run() -> float:
+            env.reset(seed=0)
+            start = time.perf_counter()
+            for _ in range(steps):
+                call()
+            return (time.perf_counter() - start) / steps
+
+        return run
+
+    def physics() -> None:
+        kernel.advance(
+            batch.state, batch.servo_state, batch.plant, batch.nominal, batch.gains,
+            batch.heave_amp, batch.heave_omega, batch.heave_phase, batch.surge_pitch,
+            batch.command, task.kernel_mode, batch.tier, batch.time, batch.dt, batch.n_sub,
+            batch.diag, batch.sense, batch.noise_keys, batch.sensor_noise,
+        )  # fmt: skip
+
+    parts = {
+        "gym.make(...).step": loop(lambda: env.step(action)),
+        "HeaveCraneEnv.step (unwrapped)": loop(lambda: base.step(action)),
+        "CraneTask.advance (fused call)": loop(lambda: task.advance(action)),
+        "kernel.advance alone": loop(physics),
+        "info dict (CraneTask.step_info)": loop(lambda: task.step_info(0)),
+    }
+    for run in parts.values():  # compile, warm caches
+        run()
+    samples: dict[str, list[float]] = {label: [] for label in parts}
+    for _ in range(rounds):
+        for label, run in parts.items():
+            samples[label].append(run())
+    us = {label: statistics.median(values) * 1e6 for label, values in samples.items()}
+    # steps ends no episode (scenario C runs 1500 steps), so each loop times steps alone
+    rows = (
+        ("physics kernel", us["kernel.advance alone"]),
+        ("fused call around it", us["CraneTask.advance (fused call)"] - us["kernel.advance alone"]),
+        ("info dict", us["info dict (CraneTask.step_info)"]),
+        (
+            "rest of HeaveCraneEnv.step",
+            us["HeaveCraneEnv.step (unwrapped)"]
+            - us["CraneTask.advance (fused call)"]
+            - us["info dict (CraneTask.step_info)"],
+        ),
+        ("Gymnasium's wrappers", us["gym.make(...).step"] - us["HeaveCraneEnv.step (unwrapped)"]),
+    )
+    header = f"{'one step of HeaveCrane-ScenarioC-v0, hydraulic':<48} {'µs':>7} {'share':>7}"
+    print(header)
+    print("-" * len(header))
+    total = us["gym.make(...).step"]
+    for label, value in rows:
+        print(f"{label:<48} {value:>7.2f} {value / total:>6.0%}")
+    print(f"{'total (gym.make step)':<48} {total:>7.2f}")
+
+
 def _machine() -> str:
     threads = {v: os.environ.get(v, "unset") for v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
     return f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} (1-min average), " + ", ".join(
@@ -236,7 +308,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument(
-        "--part", choices=("kernel", "envs", "vector", "all"), default="all", help="what to time"
+        "--part",
+        choices=("kernel", "envs", "vector", "profile", "all"),
+        default="all",
+        help="what to time",
     )
     parser.add_argument("--physics-rate", type=float, default=1000.0, help="Hz (default 1000)")
     parser.add_argument("--vector-n", type=int, default=256, help="rows of the vector envs")
@@ -251,6 +326,9 @@ def main() -> None:
         print()
     if args.part in ("vector", "all"):
         vector_envs(args.vector_n, steps=max(20, 40000 // args.vector_n), repeats=repeats)
+        print()
+    if args.part in ("profile", "all"):
+        step_profile(steps=1000, rounds=repeats)
         print()
     print(f"machine at the end: {_machine()}")
 

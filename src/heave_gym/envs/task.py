@@ -381,11 +381,7 @@ class CraneTask:
         """
         arrays = self._step_arrays
         if arrays is None:  # the first step since a reset (rows never lose their episode)
-            if not self.started.all():
-                raise ResetNeeded(
-                    "step() before reset(): call reset() first (the rows "
-                    f"{np.flatnonzero(~self.started).tolist()} have no episode)"
-                )
+            self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
         # threads pay off only for batches, and only with more than one
         if self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1:
@@ -415,6 +411,14 @@ class CraneTask:
                 f"{error}; agent action {self._clipped.tolist()} "
                 f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
             ) from error
+
+    def _require_started(self) -> None:
+        """Raise gymnasium's ResetNeeded, naming the rows, unless every row has an episode."""
+        if not self.started.all():
+            raise ResetNeeded(
+                "step() before reset(): call reset() first (the rows "
+                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
+            )
 
     def _write_command(self, action: object) -> None:
         """Clip and scale ``action`` into the fused step's buffers and the kernel's command:
@@ -469,7 +473,9 @@ class CraneTask:
 
     def _physics_error(self, status: int) -> NonFiniteStateError:
         """The error ``CraneBatch.step`` raises for the fused step's ``status`` (a non-finite
-        state, or a joint rate beyond its bound), with the same message."""
+        state, or a joint rate beyond its bound), with the same message (tests/test_step_path.py
+        compares them). Its text mirrors ``CraneBatch.step``'s, which sim/ owns: the two belong
+        in one ``CraneBatch`` method both paths call."""
         b = self.batch
         mode = self.kernel_mode
         if status == STEP_NONFINITE:
@@ -497,11 +503,7 @@ class CraneTask:
         """:meth:`step` as separate calls (the action checks, ``CraneBatch.step``, post_step,
         step_outcome): the reference the fused step is tested against (tests/test_step_path.py).
         """
-        if not self.started.all():
-            raise ResetNeeded(
-                "step() before reset(): call reset() first (the rows "
-                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
-            )
+        self._require_started()
         fast = self._fast_command(action)
         if fast is None:
             clipped, was_clipped = self.validate_action(action)  # raises for a bad action
