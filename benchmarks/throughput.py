@@ -233,7 +233,8 @@ def step_profile(steps: int, rounds: int) -> None:
     actions) goes: the physics kernel alone (``kernel.advance`` on the env's own arrays), the
     fused compiled call around it (action, post-step bookkeeping, reward, cost, dispatch), the
     info dict, the rest of the env's ``step`` (observation copy, scalars) and Gymnasium's
-    default wrappers; each timed in its own loop, rounds alternated, medians."""
+    default wrappers; each timed in its own loop (process CPU time), rounds alternated,
+    medians."""
     from heave_gym.sim import kernel
 
     env = gym.make("HeaveCrane-ScenarioC-v0")
@@ -246,10 +247,10 @@ def step_profile(steps: int, rounds: int) -> None:
     def loop(call: Callable[[], Any]) -> Callable[[], float]:
         def run() -> float:
             env.reset(seed=0)
-            start = time.perf_counter()
+            start = time.process_time()  # CPU time: the shared machine's other jobs drop out
             for _ in range(steps):
                 call()
-            return (time.perf_counter() - start) / steps
+            return (time.process_time() - start) / steps
 
         return run
 
