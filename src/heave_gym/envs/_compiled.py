@@ -348,7 +348,9 @@ class StepArrays(structref.StructRefProxy):
     look-up as much again); a structure is one pointer. The fields reference the task's and
     its ``CraneBatch``'s own arrays (no copies): whatever Python writes into those arrays the
     step sees, but an array the batch *replaces* (``CraneBatch.set_heave`` pads the motion
-    arrays) needs a new :class:`StepArrays`. Build it with :func:`new_step_arrays`.
+    arrays) needs a new :class:`StepArrays`, and so does a changed setting (the scalars, e.g.
+    ``max_steps``, are copied in): ``CraneTask`` builds one at the first step after each reset,
+    with :func:`new_step_arrays`.
     """
 
 
