@@ -10,13 +10,25 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
 from gymnasium.error import ResetNeeded
+from numba import get_num_threads
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
-from heave_gym.envs._compiled import clip_and_scale, post_step, step_outcome
+from heave_gym.envs._compiled import (
+    STEP_BAD_ACTION,
+    STEP_NONFINITE,
+    STEP_OK,
+    StepArrays,
+    clip_and_scale,
+    env_step,
+    new_step_arrays,
+    post_step,
+    step_outcome,
+)
 from heave_gym.envs.config import ACTION_MODES, MODEL_TIERS, EnvConfig, RewardWeights
 from heave_gym.envs.layouts import (
     COST_TERMS,
@@ -29,9 +41,19 @@ from heave_gym.envs.layouts import (
 from heave_gym.envs.scenarios import reference_vector
 from heave_gym.model import sensors
 from heave_gym.model.kinematics import inverse_kinematics
+from heave_gym.model.layout import S_QD
 from heave_gym.params import AnalyticParams, RigParams, ServoParams
 from heave_gym.sim import kernel
-from heave_gym.sim.simulator import CraneBatch, NonFiniteStateError
+from heave_gym.sim.simulator import (
+    CYLINDER_NAMES,
+    JOINT_RATE_FACTOR,
+    JOINT_RATE_NAMES,
+    PARALLEL_MIN_ROWS,
+    CraneBatch,
+    NonFiniteStateError,
+    PhysicalBoundsError,
+    _likely_cause,
+)
 
 __all__ = [
     "ACTION_MODES",
@@ -53,6 +75,35 @@ _INFO_KEYS = (
     "supply_energy",
 )
 """The keys of :meth:`CraneTask.row_info`, besides ``randomized``."""
+_ARRAY_TRUTH = tuple(
+    (name, start, start + width) for name, start, width in _TRUTH_SPANS if width > 1
+)
+"""(name, first column, end column) of the truth fields that are arrays."""
+
+
+_N_INFO = N_TRUTH + len(REWARD_TERMS) + 1 + len(COST_TERMS) + 3
+"""Columns of a row of info values (``_compiled.info_rows``): truth, reward terms, cost, cost
+terms, clipped (0/1), clipped count, supply energy (J)."""
+_TERMS_AT = N_TRUTH  # where the reward terms start in a row of info values
+_COST_AT = _TERMS_AT + len(REWARD_TERMS)
+_COSTS_AT = _COST_AT + 1
+_CLIPPED_AT = _COSTS_AT + len(COST_TERMS)
+
+
+def _info_order() -> list[int]:
+    """Where each of :data:`_INFO_KEYS`' values sits in the list ``CraneTask._info_from``
+    assembles: a row of info values, then the truth arrays' views, then the two dicts of
+    terms and the clipped flag and count as Python bool and int."""
+    arrays = [name for name, _, _ in _ARRAY_TRUTH]
+    order = [
+        start if width == 1 else _N_INFO + arrays.index(name) for name, start, width in _TRUTH_SPANS
+    ]
+    extra = _N_INFO + len(arrays)  # reward terms, cost terms, clipped, count
+    return [*order, extra, _COST_AT, extra + 1, extra + 2, extra + 3, _N_INFO - 1]
+
+
+_INFO_VALUES = itemgetter(*_info_order())
+"""The values of :data:`_INFO_KEYS`, in order, from ``CraneTask._info_from``'s list."""
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
@@ -184,6 +235,21 @@ class CraneTask:
         self._weights = self.reward_weights.weight_vector()
         self._scales = self.reward_weights.scale_vector()
         self._reference_vector = reference_vector(self.scenario.reference)
+        # the fused step's outcome, overwritten by each advance() (read them before the next)
+        self.reward = np.zeros(n)
+        self.cost = np.zeros(n)
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+        self.supply_energy = np.zeros(n)
+        self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
+        self._step_arrays: StepArrays | None = None  # built at the first step after a reset
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and deepcopy without the fused step's structure: it points at this task's
+        arrays (a copy's must point at its own), and the copy rebuilds it at its next step."""
+        state = self.__dict__.copy()
+        state["_step_arrays"] = None
+        return state
 
     # --- reset ----------------------------------------------------------------------------
     def reset_row(self, row: int, rng: np.random.Generator) -> None:
@@ -213,6 +279,8 @@ class CraneTask:
         self.terms[row] = 0.0
         self.costs[row] = 0.0
         self.started[row] = True
+        # a reset may replace the batch's motion arrays (padding) and re-read the settings
+        self._step_arrays = None
 
     # --- step -----------------------------------------------------------------------------
     def validate_action(self, action: object) -> tuple[np.ndarray, np.ndarray]:
@@ -293,19 +361,149 @@ class CraneTask:
         assert self.residual_law is not None
         return self.residual_law.command(self.layout.decode(self.observation), self._columns)
 
+    def advance(self, action: object) -> None:
+        """Advance all rows one control period: the fused compiled step (:func:`~heave_gym.
+        envs._compiled.env_step`) for a float array of the expected shape, the checked path
+        (:meth:`validate_action`, :meth:`physical_command`, then the same step) for anything
+        else. The outcome is in :attr:`reward`, :attr:`cost`, :attr:`terminated`,
+        :attr:`truncated`, :attr:`supply_energy` (J) and the clipped flags
+        :attr:`action_clipped`, until the next call.
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            If a row has not been reset since the task was built.
+        ValueError
+            For a bad action (:meth:`validate_action` says what is wrong with it).
+        NonFiniteStateError
+            ``CraneBatch.step``'s error (or its :class:`PhysicalBoundsError`), with the agent's
+            action added; the episode cannot continue.
+        """
+        arrays = self._step_arrays
+        if arrays is None:  # the first step since a reset (rows never lose their episode)
+            self._require_started()
+            arrays = self._step_arrays = self._new_step_arrays()
+        # threads pay off only for batches, and only with more than one
+        if self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1:
+            self._write_command(action)
+            b = self.batch
+            kernel.advance_parallel(
+                b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
+                b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
+                b.n_sub, b.diag, b.sense, b.noise_keys, b.sensor_noise,
+            )  # fmt: skip
+            status = env_step(arrays, self._clipped, False, False)
+        else:
+            status = STEP_BAD_ACTION
+            if (
+                self.residual_law is None
+                and type(action) is np.ndarray
+                and action.dtype in _FLOAT_DTYPES
+                and action.shape in self._action_shapes
+            ):
+                status = env_step(arrays, action, True, True)
+            if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
+                self._write_command(action)
+                status = env_step(arrays, self._clipped, False, True)
+        if status != STEP_OK:
+            error = self._physics_error(status)
+            raise type(error)(  # keeps PhysicalBoundsError's type
+                f"{error}; agent action {self._clipped.tolist()} "
+                f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
+            ) from error
+
+    def _require_started(self) -> None:
+        """Raise gymnasium's ResetNeeded, naming the rows, unless every row has an episode."""
+        if not self.started.all():
+            raise ResetNeeded(
+                "step() before reset(): call reset() first (the rows "
+                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
+            )
+
+    def _write_command(self, action: object) -> None:
+        """Clip and scale ``action`` into the fused step's buffers and the kernel's command:
+        the compiled :meth:`_fast_command` where it can, the checked path otherwise."""
+        if self._fast_command(action) is None:
+            clipped, was_clipped = self.validate_action(action)  # raises for a bad action
+            self._clipped[:] = clipped
+            self._was_clipped[:] = was_clipped
+            self.batch.command[:] = self.physical_command(clipped)
+
+    @property
+    def action_clipped(self) -> np.ndarray:
+        """(N,) bool: which rows' last action left [-1, 1] (overwritten by each step)."""
+        return self._was_clipped
+
     def step(self, action: object) -> dict[str, Any]:
-        """Advance all rows one control period; return per-row step results (arrays).
+        """Advance all rows one control period (:meth:`advance`); return per-row step results:
+        new arrays ``reward``, ``terminated``, ``truncated``, ``cost``, ``action_clipped`` and
+        ``supply_energy`` (J), the caller's to change.
 
         Raises
         ------
         gymnasium.error.ResetNeeded
             If a row has not been reset since the task was built.
         """
-        if not self.started.all():
-            raise ResetNeeded(
-                "step() before reset(): call reset() first (the rows "
-                f"{np.flatnonzero(~self.started).tolist()} have no episode)"
+        self.advance(action)
+        return {
+            "reward": self.reward.copy(),
+            "terminated": self.terminated.copy(),
+            "truncated": self.truncated.copy(),
+            "cost": self.cost.copy(),
+            "action_clipped": self._was_clipped.copy(),
+            "supply_energy": self.supply_energy.copy(),
+        }
+
+    def _new_step_arrays(self) -> StepArrays:
+        """The fused step's view of this task's and its batch's arrays (no copies)."""
+        b = self.batch
+        return new_step_arrays(
+            b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
+            b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
+            b.n_sub, b.diag, b.sense, b.noise_keys, bool(b.sensor_noise), b.rate_bound,
+            self.nominal_plant, self.in_plane, self.keys, self.steps, self.imu_bias,
+            self.sensor_vec, bool(self.sensor_noise), self._reference_vector, self.layout.center,
+            self.layout.scale, OBSERVATION_BOUND, self.previous_action, self._weights,
+            self._scales, self.cost_pendulum_angle, self._all_rows, self.measurement,
+            self.observation, self.truth, self.terms, self.costs, self._action_scale,
+            self._clipped, self._was_clipped, self.clipped_actions, self.max_pendulum_angle,
+            self.max_tool_point_error, int(self.max_steps), self.reward, self.cost,
+            self.terminated, self.truncated, self.supply_energy, self._info,
+        )  # fmt: skip
+
+    def _physics_error(self, status: int) -> NonFiniteStateError:
+        """The error ``CraneBatch.step`` raises for the fused step's ``status`` (a non-finite
+        state, or a joint rate beyond its bound), with the same message (tests/test_step_path.py
+        compares them). Its text mirrors ``CraneBatch.step``'s, which sim/ owns: the two belong
+        in one ``CraneBatch`` method both paths call."""
+        b = self.batch
+        mode = self.kernel_mode
+        if status == STEP_NONFINITE:
+            row = int(np.flatnonzero(b.diag[:, kernel.D_NONFINITE])[0])
+            return NonFiniteStateError(
+                f"non-finite physics state in rig {row} at t = {b.time[row]:.4f} s; last "
+                f"finite state {np.array2string(b.state[row], precision=6)}, command "
+                f"{b.command[row].tolist()} (mode {mode}); "
+                + _likely_cause(b.plant[row], b.tier, b.physics_rate)
             )
+        ratio = np.abs(b.state[:, S_QD : S_QD + 3]) / b.rate_bound
+        row, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        value = b.state[row, S_QD + j]
+        return PhysicalBoundsError(
+            f"rig {row} left its physical bounds at t = {b.time[row]:.4f} s: "
+            f"{JOINT_RATE_NAMES[j]} = {value:.4g}, beyond the bound "
+            f"{b.rate_bound[row, j]:.4g} ({JOINT_RATE_FACTOR:g} x the fastest the "
+            f"{CYLINDER_NAMES[j]} valve can drive it); state "
+            f"{np.array2string(b.state[row], precision=6)}, command "
+            f"{b.command[row].tolist()} (mode {mode}); "
+            + _likely_cause(b.plant[row], b.tier, b.physics_rate)
+        )
+
+    def step_checked(self, action: object) -> dict[str, Any]:
+        """:meth:`step` as separate calls (the action checks, ``CraneBatch.step``, post_step,
+        step_outcome): the reference the fused step is tested against (tests/test_step_path.py).
+        """
+        self._require_started()
         fast = self._fast_command(action)
         if fast is None:
             clipped, was_clipped = self.validate_action(action)  # raises for a bad action
@@ -399,7 +597,40 @@ class CraneTask:
         when, with randomisation on, ``info["randomized"]`` holds the episode's drawn
         parameters ``{path: value}`` (SI units).
         """
-        return self.row_infos(result, rows=[row])[0]
+        if result is None:
+            clipped, energy = 0.0, 0.0
+        else:
+            clipped = float(result["action_clipped"][row])
+            energy = float(result["supply_energy"][row])
+        costs = self.costs[row]
+        values = np.concatenate(
+            (self.truth[row], self.terms[row], [costs.sum()], costs,
+             [clipped, self.clipped_actions[row], energy])
+        )  # fmt: skip
+        info = self._info_from(values)
+        if result is None and self.randomization is not None:
+            info["randomized"] = dict(self.drawn[row])
+        return info
+
+    def step_info(self, row: int) -> dict[str, Any]:
+        """:meth:`row_info` of ``row`` after :meth:`advance`, from the row of info values the
+        fused step wrote (``_compiled.info_rows``)."""
+        return self._info_from(self._info[row].copy())
+
+    @staticmethod
+    def _info_from(values: np.ndarray) -> dict[str, Any]:
+        """The info dict of a row of info values (a copy the caller does not change: the
+        truth arrays are views of it), in :data:`_INFO_KEYS` order, with one ``tolist`` and
+        one look-up instead of a Python step per field."""
+        items: list[Any] = values.tolist()
+        items += [values[start:end] for _, start, end in _ARRAY_TRUTH]
+        items += (
+            dict(zip(REWARD_NAMES, items[_TERMS_AT:_COST_AT], strict=True)),
+            dict(zip(COST_NAMES, items[_COSTS_AT:_CLIPPED_AT], strict=True)),
+            items[_CLIPPED_AT] != 0.0,
+            int(items[_CLIPPED_AT + 1]),
+        )
+        return dict(zip(_INFO_KEYS, _INFO_VALUES(items), strict=True))
 
     def row_infos(
         self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None
@@ -416,27 +647,27 @@ class CraneTask:
         else:
             index = np.asarray(row_ids, dtype=np.intp)
         truth = self.truth[index].copy()  # one copy: the infos' arrays are views of it
-        values = truth.tolist()
+        count = truth.shape[0]
         columns: list[list[Any]] = []
         for _, start, width in _TRUTH_SPANS:
             if width == 1:
-                columns.append([row[start] for row in values])
-            elif len(values) == 1:  # one view, not list()'s view per row (5x cheaper)
+                columns.append(truth[:, start].tolist())
+            elif count == 1:  # one view, not list()'s view per row (5x cheaper)
                 columns.append([truth[0, start : start + width]])
             else:
                 columns.append(list(truth[:, start : start + width]))
-        terms = self.terms[index].tolist()
         costs = self.costs[index]
-        count = len(values)
+        # zip without strict=True in the per-row loops (it costs 15 % there): every row of
+        # terms has len(REWARD_NAMES) entries, and every column one entry per row, by shape
         columns += [
-            [dict(zip(REWARD_NAMES, row, strict=True)) for row in terms],
+            [dict(zip(REWARD_NAMES, row)) for row in self.terms[index].tolist()],  # noqa: B905
             costs.sum(axis=1).tolist(),
-            [dict(zip(COST_NAMES, row, strict=True)) for row in costs.tolist()],
+            [dict(zip(COST_NAMES, row)) for row in costs.tolist()],  # noqa: B905
             [False] * count if result is None else result["action_clipped"][index].tolist(),
             self.clipped_actions[index].tolist(),
             [0.0] * count if result is None else result["supply_energy"][index].tolist(),
         ]
-        infos = [dict(zip(_INFO_KEYS, row, strict=True)) for row in zip(*columns, strict=True)]
+        infos = [dict(zip(_INFO_KEYS, row)) for row in zip(*columns)]  # noqa: B905
         if result is None and self.randomization is not None:
             for info, row in zip(infos, row_ids, strict=True):
                 info["randomized"] = dict(self.drawn[row])
