@@ -20,7 +20,6 @@ from numba import get_num_threads
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
 from heave_gym.envs._compiled import (
     STEP_BAD_ACTION,
-    STEP_NONFINITE,
     STEP_OK,
     StepArrays,
     clip_and_scale,
@@ -41,18 +40,12 @@ from heave_gym.envs.layouts import (
 from heave_gym.envs.scenarios import reference_vector
 from heave_gym.model import sensors
 from heave_gym.model.kinematics import inverse_kinematics
-from heave_gym.model.layout import S_QD
 from heave_gym.params import AnalyticParams, RigParams, ServoParams
 from heave_gym.sim import kernel
 from heave_gym.sim.simulator import (
-    CYLINDER_NAMES,
-    JOINT_RATE_FACTOR,
-    JOINT_RATE_NAMES,
     PARALLEL_MIN_ROWS,
     CraneBatch,
     NonFiniteStateError,
-    PhysicalBoundsError,
-    _likely_cause,
 )
 
 __all__ = [
@@ -473,31 +466,12 @@ class CraneTask:
 
     def _physics_error(self, status: int) -> NonFiniteStateError:
         """The error ``CraneBatch.step`` raises for the fused step's ``status`` (a non-finite
-        state, or a joint rate beyond its bound), with the same message (tests/test_step_path.py
-        compares them). Its text mirrors ``CraneBatch.step``'s, which sim/ owns: the two belong
-        in one ``CraneBatch`` method both paths call."""
-        b = self.batch
-        mode = self.kernel_mode
-        if status == STEP_NONFINITE:
-            row = int(np.flatnonzero(b.diag[:, kernel.D_NONFINITE])[0])
-            return NonFiniteStateError(
-                f"non-finite physics state in rig {row} at t = {b.time[row]:.4f} s; last "
-                f"finite state {np.array2string(b.state[row], precision=6)}, command "
-                f"{b.command[row].tolist()} (mode {mode}); "
-                + _likely_cause(b.plant[row], b.tier, b.physics_rate)
-            )
-        ratio = np.abs(b.state[:, S_QD : S_QD + 3]) / b.rate_bound
-        row, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        value = b.state[row, S_QD + j]
-        return PhysicalBoundsError(
-            f"rig {row} left its physical bounds at t = {b.time[row]:.4f} s: "
-            f"{JOINT_RATE_NAMES[j]} = {value:.4g}, beyond the bound "
-            f"{b.rate_bound[row, j]:.4g} ({JOINT_RATE_FACTOR:g} x the fastest the "
-            f"{CYLINDER_NAMES[j]} valve can drive it); state "
-            f"{np.array2string(b.state[row], precision=6)}, command "
-            f"{b.command[row].tolist()} (mode {mode}); "
-            + _likely_cause(b.plant[row], b.tier, b.physics_rate)
-        )
+        state, or a joint rate beyond its bound): :meth:`CraneBatch.step_error`, one message
+        for both paths (tests/test_step_path.py compares them)."""
+        error = self.batch.step_error(self.kernel_mode)
+        if error is None:
+            raise AssertionError(f"fused step status {status} without a physics error")
+        return error
 
     def step_checked(self, action: object) -> dict[str, Any]:
         """:meth:`step` as separate calls (the action checks, ``CraneBatch.step``, post_step,

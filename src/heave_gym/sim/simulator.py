@@ -518,29 +518,39 @@ class CraneBatch:
             self.sensor_noise,
         )
         self.time += self.n_sub * self.dt
+        error = self.step_error(mode)
+        if error is not None:
+            raise error
+        return self.diag
+
+    def step_error(self, mode: str | int) -> NonFiniteStateError | None:
+        """What is wrong after the last step, or None: a row whose state became non-finite
+        (:class:`NonFiniteStateError`) or, else, a joint rate beyond its bound
+        (:class:`PhysicalBoundsError`, the rate furthest beyond); the message names the row,
+        time, state, command (in ``mode``) and the stiffness screen's verdict. The env's fused
+        step (``heave_gym.envs.task``) raises the same errors through it."""
         if self.diag[:, kernel.D_NONFINITE].any():
             row = int(np.flatnonzero(self.diag[:, kernel.D_NONFINITE])[0])
-            raise NonFiniteStateError(
+            return NonFiniteStateError(
                 f"non-finite physics state in rig {row} at t = {self.time[row]:.4f} s; last "
                 f"finite state {np.array2string(self.state[row], precision=6)}, command "
                 f"{self.command[row].tolist()} (mode {mode}); "
                 + _likely_cause(self.plant[row], self.tier, self.physics_rate)
             )
-        if kernel.joint_rates_exceed(self.state, self.rate_bound):
-            # report the rate furthest beyond its bound
-            ratio = np.abs(self.state[:, S_QD : S_QD + 3]) / self.rate_bound
-            row, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-            value = self.state[row, S_QD + j]
-            raise PhysicalBoundsError(
-                f"rig {row} left its physical bounds at t = {self.time[row]:.4f} s: "
-                f"{JOINT_RATE_NAMES[j]} = {value:.4g}, beyond the bound "
-                f"{self.rate_bound[row, j]:.4g} ({JOINT_RATE_FACTOR:g} x the fastest the "
-                f"{CYLINDER_NAMES[j]} valve can drive it); state "
-                f"{np.array2string(self.state[row], precision=6)}, command "
-                f"{self.command[row].tolist()} (mode {mode}); "
-                + _likely_cause(self.plant[row], self.tier, self.physics_rate)
-            )
-        return self.diag
+        if not kernel.joint_rates_exceed(self.state, self.rate_bound):
+            return None
+        ratio = np.abs(self.state[:, S_QD : S_QD + 3]) / self.rate_bound
+        row, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        value = self.state[row, S_QD + j]
+        return PhysicalBoundsError(
+            f"rig {row} left its physical bounds at t = {self.time[row]:.4f} s: "
+            f"{JOINT_RATE_NAMES[j]} = {value:.4g}, beyond the bound "
+            f"{self.rate_bound[row, j]:.4g} ({JOINT_RATE_FACTOR:g} x the fastest the "
+            f"{CYLINDER_NAMES[j]} valve can drive it); state "
+            f"{np.array2string(self.state[row], precision=6)}, command "
+            f"{self.command[row].tolist()} (mode {mode}); "
+            + _likely_cause(self.plant[row], self.tier, self.physics_rate)
+        )
 
     # --- read-outs ------------------------------------------------------------------------
     def tool_point(self) -> np.ndarray:
