@@ -48,13 +48,13 @@ import numpy as np
 
 import heave_gym  # noqa: F401  (registers the environments)
 from heave_gym.params import load_rig
-from heave_gym.sim.simulator import CraneBatch
+from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
 CONTROL_PERIOD = 0.02  # s
 POSE = (1.1, 1.0, 0.15, 0.2)  # rad, rad, m, rad: near scenario A's hold pose, payload swinging
 
 
-def _batch(tier: str, n: int, physics_rate: float) -> CraneBatch:
+def _batch(tier: str, n: int, physics_rate: float | None) -> CraneBatch:
     batch = CraneBatch(
         load_rig(), n=n, tier=tier, control_period=CONTROL_PERIOD, physics_rate=physics_rate
     )
@@ -68,7 +68,7 @@ def _batch(tier: str, n: int, physics_rate: float) -> CraneBatch:
 
 
 def time_steps(
-    tier: str, n: int, mode: str, steps: int, repeats: int, physics_rate: float
+    tier: str, n: int, mode: str, steps: int, repeats: int, physics_rate: float | None
 ) -> float:
     """Median wall time of one control step of ``n`` rigs (s)."""
     batch = _batch(tier, n, physics_rate)
@@ -161,28 +161,34 @@ def single_envs(steps: int, rounds: int) -> None:
         )
 
 
-def _vector_rate(make: Callable[[], Any], n: int, steps: int, repeats: int) -> float:
-    """Median env-steps/s of a vector env built by ``make`` over ``steps`` random steps (a
-    Gymnasium vector env or an SB3 VecEnv: both reset without arguments and step an array)."""
-    env = make()
+def _vector_rates(
+    makers: dict[str, Callable[[], Any]], n: int, steps: int, repeats: int
+) -> dict[str, float]:
+    """Median env-steps/s of each vector env ``makers`` builds over ``steps`` random steps (a
+    Gymnasium vector env or an SB3 VecEnv: both reset without arguments and step an array),
+    the envs alternated round by round so that the machine's load affects them alike."""
+    envs = {label: make() for label, make in makers.items()}
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.2, 0.2, (steps, n, 2)).astype(np.float32)
-    env.reset()
-    env.step(actions[0])  # compile / warm caches
-    samples = []
-    for _ in range(repeats):
+    samples: dict[str, list[float]] = {label: [] for label in envs}
+    for env in envs.values():
         env.reset()
-        start = time.perf_counter()
-        for k in range(steps):
-            env.step(actions[k])
-        samples.append(steps * n / (time.perf_counter() - start))
-    env.close()
-    return statistics.median(samples)
+        env.step(actions[0])  # compile / warm caches
+    for _ in range(repeats):
+        for label, env in envs.items():
+            env.reset()
+            start = time.perf_counter()
+            for k in range(steps):
+                env.step(actions[k])
+            samples[label].append(steps * n / (time.perf_counter() - start))
+    for env in envs.values():
+        env.close()
+    return {label: statistics.median(values) for label, values in samples.items()}
 
 
 def vector_envs(n: int, steps: int, repeats: int) -> None:
     """Part 3: make_vec and the SB3 adapter on scenario C, both tiers."""
-    header = f"{'model':<10} {'interface':<28} {'env-steps/s':>12} {'vs make_vec':>12}"
+    header = f"{'model':<10} {'interface':<40} {'env-steps/s':>12} {'vs make_vec':>12}"
     print(header)
     print("-" * len(header))
     env_id = "HeaveCrane-ScenarioC-v0"
@@ -200,17 +206,23 @@ def vector_envs(n: int, steps: int, repeats: int) -> None:
             rates[f"SB3 VecEnv adapter (N = {n})"] = lambda model=model: make_vec_env(
                 env_id, n, seed=0, monitor=False, model=model
             )
+            rates[f"SB3 adapter, lean infos (N = {n})"] = lambda model=model: make_vec_env(
+                env_id, n, seed=0, monitor=False, model=model, infos="lean"
+            )
+        measured = _vector_rates(rates, n, steps, repeats)
+        reference = measured[f"make_vec (N = {n})"]
+        for label, rate in measured.items():
+            print(f"{model:<10} {label:<40} {rate:>12.0f} {rate / reference:>11.2f}x")
 
-        reference = None
-        for label, make in rates.items():
-            rate = _vector_rate(make, n, steps, repeats)
-            reference = reference or rate
-            print(f"{model:<10} {label:<28} {rate:>12.0f} {rate / reference:>11.2f}x")
 
-
-def kernel_table(repeats: int, physics_rate: float) -> None:
+def kernel_table(repeats: int, physics_rate: float | None) -> None:
     """Part 1: the kernel through CraneBatch.step, both tiers and modes, 1 to 1024 rigs."""
-    print(f"physics rate {physics_rate:.0f} Hz, control period {CONTROL_PERIOD * 1e3:.0f} ms")
+    rates = {tier: physics_rate or PHYSICS_RATE[tier] for tier in PHYSICS_RATE}
+    print(
+        "physics rate "
+        + ", ".join(f"{tier} {rate:.0f} Hz" for tier, rate in rates.items())
+        + f"; control period {CONTROL_PERIOD * 1e3:.0f} ms"
+    )
     header = (
         f"{'tier':<10} {'mode':<19} {'rigs':>5} {'µs/step':>10} {'µs/rig-step':>12} {'RTF':>10}"
     )
@@ -314,7 +326,9 @@ def main() -> None:
         default="all",
         help="what to time",
     )
-    parser.add_argument("--physics-rate", type=float, default=1000.0, help="Hz (default 1000)")
+    parser.add_argument(
+        "--physics-rate", type=float, default=None, help="Hz (default: each tier's PHYSICS_RATE)"
+    )
     parser.add_argument("--vector-n", type=int, default=256, help="rows of the vector envs")
     args = parser.parse_args()
     repeats = 3 if args.quick else 7

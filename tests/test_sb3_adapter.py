@@ -121,6 +121,41 @@ def test_matches_dummy_vec_env_hydraulic_residual() -> None:
     assert truncations >= 4, (terminations, truncations)
 
 
+def test_lean_infos_carry_only_what_sb3_reads_and_change_nothing_else() -> None:
+    """``infos="lean"`` (what training uses): the same observations, rewards, dones and reset
+    infos as the full adapter, each step's info only ``cost``, ``TimeLimit.truncated`` and, at
+    an episode's end, ``terminal_observation``."""
+    settings = {"scenario": SHORT, "model": "kinematic", "max_tool_point_error": 0.1}
+    full = make_vec_env(ENV_ID, 3, seed=5, monitor=False, **settings)
+    lean = make_vec_env(ENV_ID, 3, seed=5, monitor=False, infos="lean", **settings)
+    np.testing.assert_array_equal(full.reset(), lean.reset())
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(120):
+        actions = rng.uniform(-1.2, 1.2, (3, 2)).astype(np.float32)
+        o1, r1, d1, i1 = full.step(actions)
+        o2, r2, d2, i2 = lean.step(actions)
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        for row in range(3):
+            expected = {"cost", "TimeLimit.truncated"} | (
+                {"terminal_observation"} if d2[row] else set()
+            )
+            assert set(i2[row]) == expected
+            assert i2[row]["cost"] == i1[row]["cost"]
+            assert i2[row]["TimeLimit.truncated"] == i1[row]["TimeLimit.truncated"]
+            if d2[row]:
+                ends += 1
+                np.testing.assert_array_equal(
+                    i2[row]["terminal_observation"], i1[row]["terminal_observation"]
+                )
+                assert lean.reset_infos[row].keys() == full.reset_infos[row].keys()
+    assert ends >= 3
+    with pytest.raises(ValueError, match=r"infos = 'some': expected one of \['full', 'lean'\]"):
+        make_vec_env(ENV_ID, 1, infos="some")
+
+
 def test_registered_and_given_step_limits_apply() -> None:
     """The time limit follows the rate (a 100 Hz episode of scenario A's 20 s is 2000 steps);
     max_episode_steps ends it earlier, as gym.make's TimeLimit does."""

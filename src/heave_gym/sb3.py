@@ -10,7 +10,9 @@ kernel advances all of them in a single call per step, with SB3's semantics:
   observation, ``infos[i]["TimeLimit.truncated"]`` is ``truncated and not terminated``, the row
   is reset at once and ``obs[i]`` is the first observation of its next episode.
 * ``infos[i]`` carries the keys of the single env's ``info``
-  (:meth:`~heave_gym.envs.task.CraneTask.row_info`) plus the two above.
+  (:meth:`~heave_gym.envs.task.CraneTask.row_info`) plus the two above; with ``infos="lean"``
+  only ``cost`` and SB3's own keys, which is all an SB3 algorithm reads (training uses it:
+  building 256 rows' full dicts costs as much as a tenth of the physics).
 * ``seed(s)`` seeds row i with ``gymnasium.utils.seeding.np_random(s + i)`` at the next
   ``reset()``, like :class:`~heave_gym.envs.HeaveCraneVectorEnv` and like ``DummyVecEnv`` over
   ``gym.make`` envs, so row i reproduces a single env reset with seed ``s + i`` step for step;
@@ -49,6 +51,7 @@ from heave_gym.envs.task import OBSERVATION_BOUND, CraneTask
 
 __all__ = [
     "ALGORITHMS",
+    "STEP_INFOS",
     "HeaveCraneSB3VecEnv",
     "algorithm_class",
     "env_spec",
@@ -56,6 +59,11 @@ __all__ = [
     "make_vec_env",
     "read_metadata",
 ]
+
+STEP_INFOS = ("full", "lean")
+"""What :class:`HeaveCraneSB3VecEnv` puts into each step's ``infos[i]``: ``full``, the single
+env's info; ``lean``, only ``cost`` and SB3's keys (``terminal_observation``,
+``TimeLimit.truncated``)."""
 
 ALGORITHMS = ("ppo", "sac", "td3", "tqc")
 """Algorithms the training scripts support (TQC from sb3-contrib)."""
@@ -136,8 +144,12 @@ class HeaveCraneSB3VecEnv(VecEnv):
         max_episode_steps: int | None = None,
         *,
         config: EnvConfig | None = None,
+        infos: str = "full",
         **env_kwargs: Any,
     ) -> None:
+        if infos not in STEP_INFOS:
+            raise ValueError(f"infos = {infos!r}: expected one of {list(STEP_INFOS)}")
+        self.lean_infos = infos == "lean"
         if isinstance(n_envs, (bool, np.bool_)) or not (
             isinstance(n_envs, (int, np.integer)) and n_envs >= 1
         ):
@@ -221,9 +233,16 @@ class HeaveCraneSB3VecEnv(VecEnv):
         self.last_rewards = result["reward"]
         rewards = self.last_rewards.astype(np.float32)
         observation = task.observation.copy()
-        infos = task.row_infos(result)
-        for info, time_limit in zip(infos, (truncated & ~terminated).tolist(), strict=True):
-            info["TimeLimit.truncated"] = time_limit
+        time_limits = (truncated & ~terminated).tolist()
+        if self.lean_infos:
+            infos = [
+                {"cost": cost, "TimeLimit.truncated": time_limit}
+                for cost, time_limit in zip(result["cost"].tolist(), time_limits, strict=True)
+            ]
+        else:
+            infos = task.row_infos(result)
+            for info, time_limit in zip(infos, time_limits, strict=True):
+                info["TimeLimit.truncated"] = time_limit
         for row in np.flatnonzero(dones):
             row = int(row)
             infos[row]["terminal_observation"] = observation[row].copy()
@@ -373,8 +392,9 @@ def make_vec_env(
         Wrap in SB3's ``VecMonitor`` so that episode returns and lengths reach the logger
         (``infos[i]["episode"]``), as SB3's ``make_vec_env`` wraps each env in ``Monitor``.
     **env_kwargs
-        Fields of :class:`~heave_gym.envs.EnvConfig`, ``config`` (an ``EnvConfig``) and
-        ``max_episode_steps``.
+        Fields of :class:`~heave_gym.envs.EnvConfig`, ``config`` (an ``EnvConfig``),
+        ``max_episode_steps`` and ``infos`` (:data:`STEP_INFOS`: ``"full"``, the default, or
+        ``"lean"``).
 
     Returns
     -------

@@ -458,7 +458,9 @@ def build_model(plan: RunPlan) -> BuiltModel:
     resume = plan.options.resume
     env_seed = _resume_seed(plan.seed, done_before, plan.n_envs, avoid) if resume else plan.seed
     try:
-        base_env = make_vec_env(plan.env_id, plan.n_envs, seed=env_seed, **plan.env_kwargs)
+        base_env = make_vec_env(
+            plan.env_id, plan.n_envs, seed=env_seed, infos="lean", **plan.env_kwargs
+        )
         evaluator = BaselineEvalCallback(
             plan.env_id,
             plan.env_kwargs,
