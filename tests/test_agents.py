@@ -416,6 +416,28 @@ def test_a_model_that_does_not_fit_the_scenario_is_the_same_error_everywhere(
     assert not (tmp_path / "bench" / "cells").exists()  # refused before any rollout
 
 
+def test_seeds_train_as_ray_tasks(tmp_path: Path, short_scenario: str) -> None:
+    """``--executor ray``: each seed a Ray task running its own single-threaded process, the
+    runs the same as the local executor's (a local Ray cluster here)."""
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    argv = ["--algo", "ppo", "--env", ENV_ID, "--timesteps", "64", "--n-envs", "2",
+            "--env-kwargs", "model=kinematic", f"scenario={short_scenario}",
+            "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1",
+            "--eval-freq", "0", "--eval-seeds", "501", "--verbose", "0", "--no-progress-bar",
+            "--seeds", "0", "2", "--executor", "ray", "--out", str(out)]  # fmt: skip
+    result = subprocess.run([sys.executable, "-m", "heave_gym.cli", "train", *argv],
+                            capture_output=True, text=True, timeout=600, check=False)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "seeds [0, 2]: all finished" in result.stderr
+    runs = {seed: json.loads((out / f"seed_{seed}" / "metadata.json").read_text())
+            for seed in (0, 2)}  # fmt: skip
+    assert [runs[s]["seed"] for s in (0, 2)] == [0, 2]
+    assert all(run["status"] == "finished" and run["timesteps_done"] == 64 for run in runs.values())
+    assert all(run["torch_threads"] == 1 for run in runs.values())
+    assert "--executor" not in runs[0]["command"]  # each task runs one plain seed
+
+
 def test_seeds_train_as_separate_single_threaded_processes(
     tmp_path: Path, short_scenario: str
 ) -> None:

@@ -717,6 +717,15 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
         "--jobs", type=int, default=1, help="runs of --seeds at the same time (default 1)"
     )
     parser.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="where --seeds runs: local processes, or Ray tasks (extra distributed)",
+    )
+    parser.add_argument(
+        "--address", default=None, help="Ray cluster address (--executor ray; default: local)"
+    )
+    parser.add_argument(
         "--threads",
         type=int,
         default=1,
@@ -781,8 +790,23 @@ def _seed_runs(args: argparse.Namespace, args_list: Sequence[str], prog: str) ->
     import subprocess
 
     seeds = _checked_seeds(args)
-    base = [*_without(args_list, ("--seeds", "--jobs", "--out")), "--jobs", "1"]
+    base = [
+        *_without(args_list, ("--seeds", "--jobs", "--out", "--executor", "--address")),
+        "--jobs",
+        "1",
+    ]
     environment = {**os.environ, **{name: str(args.threads) for name in THREAD_VARIABLES}}
+
+    def seed_command(seed: int) -> list[str]:
+        out = (Path(args.out) / f"seed_{seed}") if args.out is not None else None
+        argv = [*base, "--seed", str(seed), *(["--out", str(out)] if out else [])]
+        return [sys.executable, "-m", "heave_gym.cli", "train", *argv]
+
+    if args.executor == "ray":
+        codes = _ray_seed_runs(
+            {seed: seed_command(seed) for seed in seeds}, environment, args.threads, args.address
+        )
+        return _report_seeds(prog, seeds, codes)
     pending = list(seeds)
     running: dict[int, subprocess.Popen[bytes]] = {}
     codes: dict[int, int] = {}
@@ -790,10 +814,7 @@ def _seed_runs(args: argparse.Namespace, args_list: Sequence[str], prog: str) ->
         while pending or running:
             while pending and len(running) < args.jobs:
                 seed = pending.pop(0)
-                out = (Path(args.out) / f"seed_{seed}") if args.out is not None else None
-                argv = [*base, "--seed", str(seed), *(["--out", str(out)] if out else [])]
-                command = [sys.executable, "-m", "heave_gym.cli", "train", *argv]
-                running[seed] = subprocess.Popen(command, env=environment)
+                running[seed] = subprocess.Popen(seed_command(seed), env=environment)
             for seed, process in list(running.items()):
                 if process.poll() is not None:
                     codes[seed] = process.returncode
@@ -803,10 +824,50 @@ def _seed_runs(args: argparse.Namespace, args_list: Sequence[str], prog: str) ->
         for process in running.values():
             process.wait()  # each run saves its checkpoint on the same Ctrl-C
         raise
+    return _report_seeds(prog, seeds, codes)
+
+
+def _report_seeds(prog: str, seeds: Sequence[int], codes: Mapping[int, int]) -> int:
+    """Print which seeds failed (or that all finished); the worst exit code."""
     failed = {seed: code for seed, code in codes.items() if code != 0}
-    print(f"{prog}: seeds {seeds}: " + (f"failed {failed}" if failed else "all finished"),
+    print(f"{prog}: seeds {list(seeds)}: " + (f"failed {failed}" if failed else "all finished"),
           file=sys.stderr)  # fmt: skip
     return max(codes.values(), default=0)
+
+
+def _run_command(command: Sequence[str], environment: Mapping[str, str], cwd: str) -> int:
+    """Run one seed's ``heave-gym train`` process (a Ray task's body); its exit code."""
+    import subprocess
+
+    return subprocess.run(list(command), env=dict(environment), cwd=cwd, check=False).returncode
+
+
+def _ray_seed_runs(
+    commands: Mapping[int, list[str]],
+    environment: Mapping[str, str],
+    threads: int,
+    address: str | None,
+) -> dict[int, int]:
+    """Each seed's command as a Ray task of ``threads`` CPUs on the cluster at ``address``
+    (a local one when None); exit codes by seed. On a cluster every node needs heave_gym
+    installed and ``--out`` on storage all nodes share (the runs write there)."""
+    try:
+        import ray
+    except ImportError:
+        raise UsageError(
+            '--executor ray: Ray is not installed (pip install "heave_gym[distributed]")'
+        ) from None
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=True)
+    task = ray.remote(num_cpus=threads)(_run_command)
+    cwd = os.getcwd()
+    refs = {seed: task.remote(command, environment, cwd) for seed, command in commands.items()}
+    try:
+        return {seed: int(ray.get(ref)) for seed, ref in refs.items()}
+    except KeyboardInterrupt:
+        for ref in refs.values():
+            ray.cancel(ref)
+        raise
 
 
 def _checked_seeds(args: argparse.Namespace) -> list[int]:
