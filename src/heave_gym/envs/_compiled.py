@@ -410,23 +410,11 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
     :func:`post_step`, the previous action and :func:`step_outcome` into ``s.reward`` …
     ``s.truncated``, and each row's supply energy (J) into ``s.supply_energy``.
     """
-    n, dim = s.clipped.shape
+    n = s.clipped.shape[0]
     if clip:
-        flat = action.ravel()
-        scale = s.action_scale
-        for i in range(n):
-            flag = False
-            for k in range(dim):
-                value = float(flat[i * dim + k])
-                if not math.isfinite(value):
-                    return STEP_BAD_ACTION
-                bounded = min(max(value, -1.0), 1.0)
-                flag = flag or bounded != value
-                s.clipped[i, k] = bounded
-                s.command[i, k] = bounded * scale[k]
-            for k in range(dim, 3):
-                s.command[i, k] = 0.0
-            s.was_clipped[i] = flag
+        rows = action.ravel().reshape(s.clipped.shape)  # (dim,) for one row; any layout
+        if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
+            return STEP_BAD_ACTION
     if run_kernel:
         advance(
             s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,

@@ -24,6 +24,7 @@ from heave_gym.envs._compiled import (
     StepArrays,
     clip_and_scale,
     env_step,
+    info_rows,
     new_step_arrays,
     post_step,
     step_outcome,
@@ -571,17 +572,18 @@ class CraneTask:
         when, with randomisation on, ``info["randomized"]`` holds the episode's drawn
         parameters ``{path: value}`` (SI units).
         """
+        one = slice(row, row + 1)
         if result is None:
-            clipped, energy = 0.0, 0.0
+            clipped, energy = np.zeros(1, dtype=bool), np.zeros(1)
         else:
-            clipped = float(result["action_clipped"][row])
-            energy = float(result["supply_energy"][row])
-        costs = self.costs[row]
-        values = np.concatenate(
-            (self.truth[row], self.terms[row], [costs.sum()], costs,
-             [clipped, self.clipped_actions[row], energy])
+            clipped, energy = result["action_clipped"][one], result["supply_energy"][one]
+        costs = self.costs[one]
+        values = np.empty((1, _N_INFO))
+        info_rows(
+            self.truth[one], self.terms[one], costs.sum(axis=1), costs, clipped,
+            self.clipped_actions[one], energy, values,
         )  # fmt: skip
-        info = self._info_from(values)
+        info = self._info_from(values[0])
         if result is None and self.randomization is not None:
             info["randomized"] = dict(self.drawn[row])
         return info
