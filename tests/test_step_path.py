@@ -261,17 +261,17 @@ def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
 def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) -> None:
     """A batch of PARALLEL_MIN_ROWS or more with more than one numba thread runs the threaded
     kernel driver outside the fused call; its steps are the checked path's too."""
-    from heave_gym.envs import task as task_module
+    from heave_gym.sim import simulator
     from heave_gym.sim.simulator import PARALLEL_MIN_ROWS
 
-    monkeypatch.setattr(task_module, "get_num_threads", lambda: 2)
+    monkeypatch.setattr(simulator, "get_num_threads", lambda: 2)
     n = PARALLEL_MIN_ROWS
     settings = {"num_envs": n, "vectorization_mode": "vector_entry_point",
                 "physics_hz": PHYSICS_HZ, "max_episode_steps": 23}  # fmt: skip
     fused = gym.make_vec("HeaveCrane-ScenarioC-v0", **settings)
     checked = _checked_vector(gym.make_vec("HeaveCrane-ScenarioC-v0", **settings))
     calls = []
-    kernel = task_module.kernel
+    kernel = simulator.kernel
     monkeypatch.setattr(
         kernel, "advance_parallel",
         lambda *args, driver=kernel.advance_parallel: calls.append(1) or driver(*args),

@@ -10,12 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from operator import itemgetter
 from typing import Any
 
 import numpy as np
 from gymnasium.error import ResetNeeded
-from numba import get_num_threads
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
 from heave_gym.envs._compiled import (
@@ -44,9 +42,9 @@ from heave_gym.model.kinematics import inverse_kinematics
 from heave_gym.params import AnalyticParams, RigParams, ServoParams
 from heave_gym.sim import kernel
 from heave_gym.sim.simulator import (
-    PARALLEL_MIN_ROWS,
     CraneBatch,
     NonFiniteStateError,
+    use_threads,
 )
 
 __all__ = [
@@ -84,20 +82,36 @@ _COSTS_AT = _COST_AT + 1
 _CLIPPED_AT = _COSTS_AT + len(COST_TERMS)
 
 
-def _info_order() -> list[int]:
-    """Where each of :data:`_INFO_KEYS`' values sits in the list ``CraneTask._info_from``
-    assembles: a row of info values, then the truth arrays' views, then the two dicts of
-    terms and the clipped flag and count as Python bool and int."""
-    arrays = [name for name, _, _ in _ARRAY_TRUTH]
-    order = [
-        start if width == 1 else _N_INFO + arrays.index(name) for name, start, width in _TRUTH_SPANS
+def _info_builder_source() -> str:
+    """Python source of ``_info_dict(values, row)``: the info dict of a row of info values
+    as one dict display. ``values`` is the row's ``tolist()``, ``row`` the row itself (a
+    copy the caller does not change: the truth arrays are views of it). Generated from the
+    layouts' tables, as ``collections.namedtuple`` generates its class, because a display
+    of constant keys builds a dict in about a third of the time of ``dict(zip(...))``."""
+    entries = [
+        f"{name!r}: values[{start}]" if width == 1 else f"{name!r}: row[{start}:{start + width}]"
+        for name, start, width in _TRUTH_SPANS
     ]
-    extra = _N_INFO + len(arrays)  # reward terms, cost terms, clipped, count
-    return [*order, extra, _COST_AT, extra + 1, extra + 2, extra + 3, _N_INFO - 1]
+    terms = ", ".join(f"{name!r}: values[{_TERMS_AT + k}]" for k, name in enumerate(REWARD_NAMES))
+    costs = ", ".join(f"{name!r}: values[{_COSTS_AT + k}]" for k, name in enumerate(COST_NAMES))
+    entries += [
+        f"'reward_terms': {{{terms}}}",
+        f"'cost': values[{_COST_AT}]",
+        f"'cost_terms': {{{costs}}}",
+        f"'action_clipped': values[{_CLIPPED_AT}] != 0.0",
+        f"'n_actions_clipped': int(values[{_CLIPPED_AT + 1}])",
+        f"'supply_energy': values[{_N_INFO - 1}]",
+    ]
+    return "def _info_dict(values, row):\n    return {" + ", ".join(entries) + "}\n"
 
 
-_INFO_VALUES = itemgetter(*_info_order())
-"""The values of :data:`_INFO_KEYS`, in order, from ``CraneTask._info_from``'s list."""
+_namespace: dict[str, Any] = {}
+exec(_info_builder_source(), _namespace)  # the source is built from the layout tables
+_info_dict = _namespace["_info_dict"]
+"""The info dict of a row of info values: ``_info_dict(row.tolist(), row)``, keys in
+:data:`_INFO_KEYS` order (:func:`_info_builder_source`)."""
+
+
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
@@ -377,15 +391,9 @@ class CraneTask:
         if arrays is None:  # the first step since a reset (rows never lose their episode)
             self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
-        # threads pay off only for batches, and only with more than one
-        if self.n >= PARALLEL_MIN_ROWS and get_num_threads() > 1:
+        if use_threads(self.n):  # the threaded driver, which a compiled call cannot run
             self._write_command(action)
-            b = self.batch
-            kernel.advance_parallel(
-                b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
-                b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
-                b.n_sub, b.diag, b.sense, b.noise_keys, b.sensor_noise,
-            )  # fmt: skip
+            self.batch.advance_kernel(self.kernel_mode)
             status = env_step(arrays, self._clipped, False, False)
         else:
             status = STEP_BAD_ACTION
@@ -596,17 +604,8 @@ class CraneTask:
     @staticmethod
     def _info_from(values: np.ndarray) -> dict[str, Any]:
         """The info dict of a row of info values (a copy the caller does not change: the
-        truth arrays are views of it), in :data:`_INFO_KEYS` order, with one ``tolist`` and
-        one look-up instead of a Python step per field."""
-        items: list[Any] = values.tolist()
-        items += [values[start:end] for _, start, end in _ARRAY_TRUTH]
-        items += (
-            dict(zip(REWARD_NAMES, items[_TERMS_AT:_COST_AT], strict=True)),
-            dict(zip(COST_NAMES, items[_COSTS_AT:_CLIPPED_AT], strict=True)),
-            items[_CLIPPED_AT] != 0.0,
-            int(items[_CLIPPED_AT + 1]),
-        )
-        return dict(zip(_INFO_KEYS, _INFO_VALUES(items), strict=True))
+        truth arrays are views of it), in :data:`_INFO_KEYS` order."""
+        return _info_dict(values.tolist(), values)
 
     def row_infos(
         self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None

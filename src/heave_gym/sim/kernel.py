@@ -621,7 +621,13 @@ def _bristle_stage(
         xs[S_Z + j] = bristle_update(x[S_Z + j], tau * k[S_Z + j], relax[j] * tau, decay[j])
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, inline="always")
+def scratch_size(n_sub: int) -> int:
+    """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps."""
+    return 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9
+
+
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
 def _advance_row(
     x: np.ndarray,
     servo_state: np.ndarray,
@@ -642,31 +648,39 @@ def _advance_row(
     sense: np.ndarray,
     key: np.uint64,
     noise_on: bool,
+    scratch: np.ndarray,
 ) -> None:
-    """Advance one rig by ``n_sub`` RK4 sub-steps (see :func:`advance`)."""
-    k1 = np.empty(N_STATE)
-    k2 = np.empty(N_STATE)
-    k3 = np.empty(N_STATE)
-    k4 = np.empty(N_STATE)
-    xs = np.empty(N_STATE)
-    backup = np.empty(N_STATE)
-    M = np.empty((4, 4))
-    rhs = np.empty(4)
-    acc = np.empty(4)
-    aux = np.empty(6)
-    pinv = np.empty((3, 2))
-    qd_ref = np.empty(3)
-    cmd = np.empty(3)
-    meas = np.empty(9)
-    motion = np.empty((2 * n_sub + 1, N_BASE))  # the base motion every half sub-step
-    # the sub-step's start, middle and end rows, copied (a view per stage would cost two
-    # reference-count updates each)
-    z0 = np.empty(N_BASE)
-    zm = np.empty(N_BASE)
-    z1 = np.empty(N_BASE)
-    relax = np.empty(3)  # bristle relaxation rates of the sub-step (1/s)
-    decay_half = np.empty(3)  # their e^{−a h/2}
-    decay_full = np.empty(3)  # and e^{−a h}
+    """Advance one rig by ``n_sub`` RK4 sub-steps (see :func:`advance`), with ``scratch``
+    (:func:`scratch_size` floats, contents irrelevant) for its work arrays: the caller
+    allocates once, and this function, which allocates nothing, skips reference counting."""
+    k1 = scratch[0:N_STATE]
+    k2 = scratch[N_STATE : 2 * N_STATE]
+    k3 = scratch[2 * N_STATE : 3 * N_STATE]
+    k4 = scratch[3 * N_STATE : 4 * N_STATE]
+    xs = scratch[4 * N_STATE : 5 * N_STATE]
+    backup = scratch[5 * N_STATE : 6 * N_STATE]
+    at = 6 * N_STATE
+    M = scratch[at : at + 16].reshape((4, 4))
+    rhs = scratch[at + 16 : at + 20]
+    acc = scratch[at + 20 : at + 24]
+    aux = scratch[at + 24 : at + 30]
+    pinv = scratch[at + 30 : at + 36].reshape((3, 2))
+    qd_ref = scratch[at + 36 : at + 39]
+    cmd = scratch[at + 39 : at + 42]
+    meas = scratch[at + 42 : at + 51]
+    at += 51
+    n_motion = 2 * n_sub + 1
+    # the base motion every half sub-step
+    motion = scratch[at : at + n_motion * N_BASE].reshape((n_motion, N_BASE))
+    at += n_motion * N_BASE
+    # the sub-step's start, middle and end rows, copied out of ``motion``
+    z0 = scratch[at : at + N_BASE]
+    zm = scratch[at + N_BASE : at + 2 * N_BASE]
+    z1 = scratch[at + 2 * N_BASE : at + 3 * N_BASE]
+    at += 3 * N_BASE
+    relax = scratch[at : at + 3]  # bristle relaxation rates of the sub-step (1/s)
+    decay_half = scratch[at + 3 : at + 6]  # their e^{−a h/2}
+    decay_full = scratch[at + 6 : at + 9]  # and e^{−a h}
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
@@ -832,11 +846,12 @@ def advance(
     keys: np.ndarray,
     noise_on: bool,
 ) -> None:
+    scratch = np.empty(scratch_size(n_sub))  # one for all rows, which run one after another
     for i in range(state.shape[0]):
         _advance_row(
             state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
             heave_phase[i], surge_pitch[i], command[i], mode, tier, t0[i], dt, n_sub, diag[i],
-            sense[i], keys[i], noise_on,
+            sense[i], keys[i], noise_on, scratch,
         )  # fmt: skip
 
 
@@ -864,11 +879,12 @@ def advance_parallel(
 ) -> None:
     # Rows are independent: threads agree with the serial driver to round-off (each driver is
     # compiled on its own, and fast-math contraction may round a last bit differently).
+    size = scratch_size(n_sub)
     for i in prange(state.shape[0]):
         _advance_row(
             state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
             heave_phase[i], surge_pitch[i], command[i], mode, tier, t0[i], dt, n_sub, diag[i],
-            sense[i], keys[i], noise_on,
+            sense[i], keys[i], noise_on, np.empty(size),
         )  # fmt: skip
 
 

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
+from numba import get_num_threads
 
 from heave_gym.control.servo import N_SERVO_STATE, pack_servo
 from heave_gym.model.hydraulics import cylinder_geometry, quasi_static_actuator
@@ -66,6 +67,15 @@ __all__ = [
 ]
 
 PARALLEL_MIN_ROWS = 16  # batches at least this large use the threaded kernel driver
+
+
+def use_threads(n_rows: int) -> bool:
+    """Whether a batch of ``n_rows`` rigs advances with the threaded kernel driver: threads pay
+    off only for batches (:data:`PARALLEL_MIN_ROWS`), and only with more than one numba
+    thread (``NUMBA_NUM_THREADS``)."""
+    return n_rows >= PARALLEL_MIN_ROWS and get_num_threads() > 1
+
+
 # A joint moving this many times faster than its valve can feed the cylinder has left the
 # physics (an unstable integration or an unphysical parameter), see joint_rate_bounds.
 JOINT_RATE_FACTOR = 10.0
@@ -494,34 +504,25 @@ class CraneBatch:
         """
         mode_id = MODES[mode] if isinstance(mode, str) else int(mode)
         np.copyto(self.command, command)
-        # threads pay off only for batches; one rig runs serially without launch overhead
-        driver = kernel.advance_parallel if self.n >= PARALLEL_MIN_ROWS else kernel.advance
-        driver(
-            self.state,
-            self.servo_state,
-            self.plant,
-            self.nominal,
-            self.gains,
-            self.heave_amp,
-            self.heave_omega,
-            self.heave_phase,
-            self.surge_pitch,
-            self.command,
-            mode_id,
-            self.tier,
-            self.time,
-            self.dt,
-            self.n_sub,
-            self.diag,
-            self.sense,
-            self.noise_keys,
-            self.sensor_noise,
-        )
+        self.advance_kernel(mode_id)
         self.time += self.n_sub * self.dt
         error = self.step_error(mode)
         if error is not None:
             raise error
         return self.diag
+
+    def advance_kernel(self, mode_id: int) -> None:
+        """Run the compiled kernel over one control period for every row, holding
+        :attr:`command` in the ``kernel.MODE_*`` ``mode_id``: the threaded driver where
+        :func:`use_threads` says so, the serial one otherwise. No clock, no checks: that is
+        :meth:`step` (and the env's fused step)."""
+        driver = kernel.advance_parallel if use_threads(self.n) else kernel.advance
+        driver(
+            self.state, self.servo_state, self.plant, self.nominal, self.gains, self.heave_amp,
+            self.heave_omega, self.heave_phase, self.surge_pitch, self.command, mode_id,
+            self.tier, self.time, self.dt, self.n_sub, self.diag, self.sense, self.noise_keys,
+            self.sensor_noise,
+        )  # fmt: skip
 
     def step_error(self, mode: str | int) -> NonFiniteStateError | None:
         """What is wrong after the last step, or None: a row whose state became non-finite
