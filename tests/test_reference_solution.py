@@ -185,3 +185,27 @@ def test_excitation_heave_matches_what_the_kernel_is_given() -> None:
     ]
     assert ex.zdd(t) == pytest.approx((z[0] - 2.0 * z[1] + z[2]) / h**2, rel=1e-5)
     assert CASES["still"].zdd(t) == 0.0
+
+
+def test_stage_angles_are_sin_and_cos_to_rounding() -> None:
+    """The RK4 stages take sin and cos of q1, q2, q4 from the sub-step's start by angle
+    addition and short series (``kernel._stage_angles``): within 2 ulp of 1 of libm's values
+    for steps up to ``SERIES_ANGLE``, and libm's own beyond it."""
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for step_bound, fallback in ((1e-6, False), (kernel.SERIES_ANGLE, False), (0.5, True)):
+        for _ in range(2000):
+            x = rng.uniform(-4.0, 4.0, 4)
+            d = rng.uniform(-step_bound, step_bound, 4)
+            if fallback:
+                d = np.sign(d) * np.maximum(np.abs(d), 1.01 * kernel.SERIES_ANGLE)
+            xs = x + d
+            trig0, trig = np.empty(kernel.N_TRIG), np.empty(kernel.N_TRIG)
+            kernel._angles(x, trig0)
+            kernel._stage_angles(x, trig0, xs, trig)
+            exact = [f(xs[j]) for j in (0, 1, 3) for f in (math.sin, math.cos)]
+            error = np.max(np.abs(trig - exact))
+            if fallback:
+                assert error == 0.0  # libm's own values beyond the series' range
+            worst = max(worst, float(error))
+    assert worst <= 2 * np.spacing(1.0), worst

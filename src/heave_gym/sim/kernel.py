@@ -187,6 +187,48 @@ def gravity_load(p: np.ndarray, q1: float, q2: float, q3: float, g_eff: float) -
     return gravity_load_trig(p, math.cos(q1), math.sin(q1 - q2), math.cos(q1 - q2), q3, g_eff)
 
 
+N_TRIG = 6
+"""Entries of a state's angle table: sin q1, cos q1, sin q2, cos q2, sin q4, cos q4."""
+SERIES_ANGLE = 0.03
+"""rad: the largest angle step an RK4 stage takes by the series of :func:`_rotate`
+(its first omitted terms, d⁹/9! and d¹⁰/10!, are 2e-19 there); larger ones call sin and cos."""
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _angles(x: np.ndarray, trig: np.ndarray) -> None:
+    """sin and cos of the angles q1, q2, q4 of state ``x`` into ``trig`` (:data:`N_TRIG`)."""
+    trig[0] = math.sin(x[0])
+    trig[1] = math.cos(x[0])
+    trig[2] = math.sin(x[1])
+    trig[3] = math.cos(x[1])
+    trig[4] = math.sin(x[3])
+    trig[5] = math.cos(x[3])
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _rotate(s0: float, c0: float, a0: float, a: float) -> tuple[float, float]:
+    """(sin a, cos a) from s0 = sin a0 and c0 = cos a0 by the angle-addition formulas, for the
+    small step d = a − a0 of an RK4 stage: sin d and cos d from their Taylor series, exact to
+    rounding for |d| ≤ :data:`SERIES_ANGLE` (beyond it, sin and cos of ``a``)."""
+    d = a - a0
+    if abs(d) > SERIES_ANGLE:
+        return math.sin(a), math.cos(a)
+    d2 = d * d
+    sin_d = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
+    cos_d = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
+    return s0 * cos_d + c0 * sin_d, c0 * cos_d - s0 * sin_d
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.ndarray) -> None:
+    """:func:`_angles` of an RK4 stage state ``xs`` from those of the sub-step's start ``x``
+    (``trig0``) by :func:`_rotate`: six sin/cos calls per stage become a few multiplications,
+    which is 9 of the 12 per sub-step."""
+    trig[0], trig[1] = _rotate(trig0[0], trig0[1], x[0], xs[0])
+    trig[2], trig[3] = _rotate(trig0[2], trig0[3], x[1], xs[1])
+    trig[4], trig[5] = _rotate(trig0[4], trig0[5], x[3], xs[3])
+
+
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
 def _hydraulic_rates(
     p: np.ndarray,
@@ -200,8 +242,10 @@ def _hydraulic_rates(
     split_bristles: bool,
     relax: np.ndarray,
     first_stage: bool,
+    trig: np.ndarray,
 ) -> float:
-    """Fill ``dx`` with the full model's state rates; return the supply power (W).
+    """Fill ``dx`` with the full model's state rates; return the supply power (W). ``trig``
+    holds the state's :func:`_angles`.
 
     ``base`` is the base motion (``N_BASE`` entries, :mod:`heave_gym.model.multibody`:
     ẍ_O, z̈_O, θ, θ̇, θ̈; docs/model.md §4.4).
@@ -215,9 +259,7 @@ def _hydraulic_rates(
     g_eff = p[P_G] + base[BASE_HEAVE_ACC]
     fx, fy = base_field(g_eff, base[BASE_SURGE_ACC], base[BASE_PITCH])
     # three sin/cos pairs serve the multibody terms and the cylinder geometry
-    s1, c1 = math.sin(x[0]), math.cos(x[0])
-    s2, c2 = math.sin(x[1]), math.cos(x[1])
-    s4, c4 = math.sin(x[3]), math.cos(x[3])
+    s1, c1, s2, c2, s4, c4 = trig[0], trig[1], trig[2], trig[3], trig[4], trig[5]
     s12 = s1 * c2 - c1 * s2
     c12 = c1 * c2 + s1 * s2
     mass_matrix_and_bias_trig(p, s1, c1, s12, c12, s4, c4, x[2], x[S_QD : S_QD + 4], fy, M, rhs)
@@ -319,9 +361,11 @@ def _kinematic_rates(
     dx: np.ndarray,
     aux: np.ndarray,
     known_power: float,
+    trig: np.ndarray,
 ) -> float:
     """Fill ``dx`` with the kinematic tier's rates and ``aux`` with its quasi-static pressures
-    (p_A then p_B, 6 entries); return the supply power (W).
+    (p_A then p_B, 6 entries); return the supply power (W). ``trig`` holds the state's
+    :func:`_angles`.
 
     A finite ``known_power`` says that :func:`_kinematic_actuators` has already been evaluated
     at this state and base motion ``base`` (``N_BASE`` entries): its joint-velocity targets are
@@ -329,8 +373,7 @@ def _kinematic_rates(
     power."""
     g_eff = p[P_G] + base[BASE_HEAVE_ACC]
     fx, fy = base_field(g_eff, base[BASE_SURGE_ACC], base[BASE_PITCH])
-    s1, c1 = math.sin(x[0]), math.cos(x[0])
-    s2, c2 = math.sin(x[1]), math.cos(x[1])
+    s1, c1, s2, c2, s4, c4 = trig[0], trig[1], trig[2], trig[3], trig[4], trig[5]
     s12 = s1 * c2 - c1 * s2
     c12 = c1 * c2 + s1 * s2
     targets = dx[S_PA : S_PA + 3]  # scratch: the pressure rates are zero in this tier
@@ -362,13 +405,12 @@ def _kinematic_rates(
     mc = p[P_MC]
     lc = p[P_LC]
     jp = p[P_JC] + mc * lc * lc
-    q4 = x[3]
     dx[3] = x[S_QD + 3]
     dx[S_QD + 3] = (
         -(
             p[P_SW_DAMPING] * p[P_BC] * x[S_QD + 3]
-            + mc * (fy + a2) * lc * math.sin(q4)
-            + mc * (a1 + fx) * lc * math.cos(q4)
+            + mc * (fy + a2) * lc * s4
+            + mc * (a1 + fx) * lc * c4
         )
         / jp
     )
@@ -376,7 +418,6 @@ def _kinematic_rates(
     wdd = base[BASE_PITCH_ACC]
     if wd != 0.0 or wdd != 0.0:
         # eq. B4: the payload CoM C = P + L_C (sin q4, −cos q4) in the rotating frame
-        s4, c4 = math.sin(q4), math.cos(q4)
         reach = L2 + x[2]
         cx = L1 * c1 + reach * c12 + lc * s4
         cy = L1 * s1 + reach * s12 - lc * c4
@@ -415,14 +456,16 @@ def rates(
     base[BASE_PITCH_ACC] = pitch_acc
     for c in range(S_VPLAY, S_MEMORY_END):
         dx[c] = 0.0
+    trig = np.empty(N_TRIG)
+    _angles(x, trig)
     if tier == TIER_HYDRAULIC:
         M = np.zeros((4, 4))
         rhs = np.zeros(4)
         acc = np.zeros(4)
         relax = np.zeros(3)  # unused: the plain ODE, ż from the LuGre law itself
-        return _hydraulic_rates(p, x, cmd, base, dx, M, rhs, acc, False, relax, False)
+        return _hydraulic_rates(p, x, cmd, base, dx, M, rhs, acc, False, relax, False, trig)
     aux = np.zeros(6)
-    return _kinematic_rates(p, x, cmd, base, dx, aux, math.nan)
+    return _kinematic_rates(p, x, cmd, base, dx, aux, math.nan, trig)
 
 
 @njit(cache=True)
@@ -624,7 +667,7 @@ def _bristle_stage(
 @njit(cache=True, inline="always")
 def scratch_size(n_sub: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps."""
-    return 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9
+    return 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9 + 2 * N_TRIG
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
@@ -681,6 +724,9 @@ def _advance_row(
     relax = scratch[at : at + 3]  # bristle relaxation rates of the sub-step (1/s)
     decay_half = scratch[at + 3 : at + 6]  # their e^{−a h/2}
     decay_full = scratch[at + 6 : at + 9]  # and e^{−a h}
+    at += 9
+    trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
+    trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
@@ -706,8 +752,9 @@ def _advance_row(
             z0[c] = motion[2 * sub, c]
             zm[c] = motion[2 * sub + 1, c]
             z1[c] = motion[2 * sub + 2, c]
+        _angles(x, trig0)
         if tier == TIER_HYDRAULIC:
-            e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True)
+            e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k1[c]
             if lugre:
@@ -716,28 +763,34 @@ def _advance_row(
                     decay_half[j] = math.exp(-relax[j] * half)
                     decay_full[j] = decay_half[j] * decay_half[j]
                 _bristle_stage(x, k1, half, relax, decay_half, xs)
-            e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False)
+            _stage_angles(x, trig0, xs, trig)
+            e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k2[c]
             if lugre:
                 _bristle_stage(x, k2, half, relax, decay_half, xs)
-            e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False)
+            _stage_angles(x, trig0, xs, trig)
+            e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + dt * k3[c]
             if lugre:
                 _bristle_stage(x, k3, dt, relax, decay_full, xs)
-            e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc, lugre, relax, False)
+            _stage_angles(x, trig0, xs, trig)
+            e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc, lugre, relax, False, trig)
         else:
-            e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power)
+            e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power, trig0)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k1[c]
-            e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux, math.nan)
+            _stage_angles(x, trig0, xs, trig)
+            e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux, math.nan, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k2[c]
-            e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux, math.nan)
+            _stage_angles(x, trig0, xs, trig)
+            e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux, math.nan, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + dt * k3[c]
-            e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux, math.nan)
+            _stage_angles(x, trig0, xs, trig)
+            e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux, math.nan, trig)
         for c in range(N_INTEGRATED):
             x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
         energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
