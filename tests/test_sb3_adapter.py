@@ -304,8 +304,8 @@ def test_sb3_evaluate_policy_runs_the_analytic_controller() -> None:
 
 
 def test_row_infos_are_each_rows_arrays_as_python_values() -> None:
-    """The adapter's infos, built column by column, hold each row's own truth, terms and
-    counters: floats and bools for scalars, a fresh array for a multi-column field."""
+    """The adapter's infos hold each row's own truth, terms and counters: floats and bools
+    for scalars, an array for a multi-column field that no later step changes."""
     from heave_gym.envs.layouts import TRUTH, T
     from heave_gym.envs.task import COST_NAMES, REWARD_NAMES
 
@@ -329,3 +329,7 @@ def test_row_infos_are_each_rows_arrays_as_python_values() -> None:
         assert info["action_clipped"] is (row == 1)  # only row 1's action left the box
         assert info["n_actions_clipped"] == (1 if row == 1 else 0)
         assert info["TimeLimit.truncated"] is False
+    kept = [info["q"].copy() for info in infos]
+    venv.step(actions)
+    for info, q in zip(infos, kept, strict=True):
+        np.testing.assert_array_equal(info["q"], q)  # not a view of the task's arrays

@@ -244,10 +244,11 @@ def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
     fused = make_vec_env("HeaveCrane-ScenarioC-v0", 4, seed=0, monitor=False, **settings)
     checked = make_vec_env("HeaveCrane-ScenarioC-v0", 4, seed=0, monitor=False, **settings)
     task = checked.task  # type: ignore[attr-defined]
-    task.step = task.step_checked
-    task.row_infos = lambda result: [  # the reference infos
-        reference_info(task, row, bool(result["action_clipped"][row]),
-                       float(result["supply_energy"][row]))
+    results: list[dict[str, Any]] = []
+    task.step = lambda action: results.append(task.step_checked(action)) or results[-1]
+    task.step_infos = lambda: [  # the reference infos
+        reference_info(task, row, bool(results[-1]["action_clipped"][row]),
+                       float(results[-1]["supply_energy"][row]))
         for row in range(task.n)
     ]  # fmt: skip
     assert_identical(fused.reset(), checked.reset(), "reset")

@@ -240,7 +240,7 @@ class HeaveCraneSB3VecEnv(VecEnv):
                 for cost, time_limit in zip(result["cost"].tolist(), time_limits, strict=True)
             ]
         else:
-            infos = task.row_infos(result)
+            infos = task.step_infos()
             for info, time_limit in zip(infos, time_limits, strict=True):
                 info["TimeLimit.truncated"] = time_limit
         for row in np.flatnonzero(dones):

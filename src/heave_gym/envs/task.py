@@ -8,7 +8,7 @@ vector env seeded ``s`` reproduces a single env seeded ``s + i`` exactly.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,16 +61,6 @@ REWARD_NAMES = tuple(term.name for term in REWARD_TERMS)
 COST_NAMES = tuple(term.name for term in COST_TERMS)
 _TRUTH_SPANS = tuple((field.name, getattr(T, field.name), field.width) for field in TRUTH)
 """(name, first column, width) of each truth field, in the order of ``layouts.TRUTH``."""
-_INFO_KEYS = (
-    *(name for name, _, _ in _TRUTH_SPANS),
-    *("reward_terms", "cost", "cost_terms", "action_clipped", "n_actions_clipped"),
-    "supply_energy",
-)
-"""The keys of :meth:`CraneTask.row_info`, besides ``randomized``."""
-_ARRAY_TRUTH = tuple(
-    (name, start, start + width) for name, start, width in _TRUTH_SPANS if width > 1
-)
-"""(name, first column, end column) of the truth fields that are arrays."""
 
 
 _N_INFO = N_TRUTH + len(REWARD_TERMS) + 1 + len(COST_TERMS) + 3
@@ -108,8 +98,10 @@ def _info_builder_source() -> str:
 _namespace: dict[str, Any] = {}
 exec(_info_builder_source(), _namespace)  # the source is built from the layout tables
 _info_dict = _namespace["_info_dict"]
-"""The info dict of a row of info values: ``_info_dict(row.tolist(), row)``, keys in
-:data:`_INFO_KEYS` order (:func:`_info_builder_source`)."""
+"""The info dict of a row of info values: ``_info_dict(row.tolist(), row)``; its keys are
+the truth fields in the order of ``layouts.TRUTH``, then ``reward_terms``, ``cost``,
+``cost_terms``, ``action_clipped``, ``n_actions_clipped`` and ``supply_energy``
+(:func:`_info_builder_source`)."""
 
 
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -604,49 +596,14 @@ class CraneTask:
     @staticmethod
     def _info_from(values: np.ndarray) -> dict[str, Any]:
         """The info dict of a row of info values (a copy the caller does not change: the
-        truth arrays are views of it), in :data:`_INFO_KEYS` order."""
+        truth arrays are views of it): :data:`_info_dict`."""
         return _info_dict(values.tolist(), values)
 
-    def row_infos(
-        self, result: Mapping[str, np.ndarray] | None = None, rows: Sequence[int] | None = None
-    ) -> list[dict[str, Any]]:
-        """:meth:`row_info` of each of ``rows`` (all rows by default), built column by column:
-        one ``tolist`` per field instead of a dictionary of small arrays per row, which is what
-        the SB3 adapter's list of infos costs at every step."""
-        row_ids = range(self.n) if rows is None else [int(row) for row in rows]
-        index: slice | np.ndarray  # a slice where it can be: views instead of fancy copies
-        if rows is None:
-            index = slice(None)
-        elif len(row_ids) == 1:
-            index = slice(row_ids[0], row_ids[0] + 1)
-        else:
-            index = np.asarray(row_ids, dtype=np.intp)
-        truth = self.truth[index].copy()  # one copy: the infos' arrays are views of it
-        count = truth.shape[0]
-        columns: list[list[Any]] = []
-        for _, start, width in _TRUTH_SPANS:
-            if width == 1:
-                columns.append(truth[:, start].tolist())
-            elif count == 1:  # one view, not list()'s view per row (5x cheaper)
-                columns.append([truth[0, start : start + width]])
-            else:
-                columns.append(list(truth[:, start : start + width]))
-        costs = self.costs[index]
-        # zip without strict=True in the per-row loops (it costs 15 % there): every row of
-        # terms has len(REWARD_NAMES) entries, and every column one entry per row, by shape
-        columns += [
-            [dict(zip(REWARD_NAMES, row)) for row in self.terms[index].tolist()],  # noqa: B905
-            costs.sum(axis=1).tolist(),
-            [dict(zip(COST_NAMES, row)) for row in costs.tolist()],  # noqa: B905
-            [False] * count if result is None else result["action_clipped"][index].tolist(),
-            self.clipped_actions[index].tolist(),
-            [0.0] * count if result is None else result["supply_energy"][index].tolist(),
-        ]
-        infos = [dict(zip(_INFO_KEYS, row)) for row in zip(*columns)]  # noqa: B905
-        if result is None and self.randomization is not None:
-            for info, row in zip(infos, row_ids, strict=True):
-                info["randomized"] = dict(self.drawn[row])
-        return infos
+    def step_infos(self) -> list[dict[str, Any]]:
+        """:meth:`step_info` of every row after :meth:`advance` (the SB3 adapter's list of
+        infos), with one copy and one ``tolist`` for all rows."""
+        rows = self._info.copy()  # the infos' arrays are views of it
+        return [_info_dict(values, row) for values, row in zip(rows.tolist(), rows, strict=True)]
 
     def batch_info(
         self,
