@@ -172,6 +172,9 @@ def test_periodic_evaluation_logs_agent_and_baseline(tmp_path: Path, short_scena
     # the learning curve against wall time: seconds since the run started, growing
     assert 0.0 < history[0]["wall_time"] < history[1]["wall_time"]
     assert history[1]["wall_time"] <= result.metadata["wall_time"] + 1.0
+    # and against the budget's clock: CPU s of learning, growing, within the run's total
+    assert 0.0 < history[0]["learning_cpu_time"] < history[1]["learning_cpu_time"]
+    assert history[1]["learning_cpu_time"] <= result.metadata["learning_cpu_time"] + 1e-6
     assert (out / "best_model.zip").is_file() and (out / "model.zip").is_file()
     assert result.metadata["final_evaluation"]["timesteps"] == 128
     events = list((out / "tb").rglob("events.out.tfevents.*"))

@@ -327,7 +327,7 @@ def test_learning_curves_one_panel_per_run(tmp_path: Path) -> None:
         runs.append(run_dir)
     assert learning_curves(runs, tmp_path) == ["learning_curves.png"]
     pixels = image.imread(tmp_path / "learning_curves.png")
-    assert pixels.shape[0] > pixels.shape[1] * 0.6  # two stacked panels, not one
+    assert pixels.shape[0] > pixels.shape[1] * 0.35  # two rows of panels (one row: 0.23)
     assert len(np.unique(pixels.reshape(-1, pixels.shape[2]).round(2), axis=0)) > 20
 
 
@@ -391,7 +391,7 @@ def test_video_flag_writes_and_links_a_gif(run: tuple[Path, dict[str, Any]], tmp
 
 def test_learning_curves_band_over_seeds_against_steps_and_wall_time(tmp_path: Path) -> None:
     """Three training seeds of one agent are one row: their mean and range on a common grid,
-    against env steps and wall time, with the baseline's line."""
+    against env steps, wall time and the CPU time of learning, with the baseline's line."""
     import json
 
     from matplotlib import image
@@ -403,6 +403,7 @@ def test_learning_curves_band_over_seeds_against_steps_and_wall_time(tmp_path: P
         run_dir = tmp_path / f"sac_A_s{seed}"
         run_dir.mkdir()
         history = [{"timesteps": 1000 * k, "wall_time": 10.0 * k * (seed + 1),
+                    "learning_cpu_time": 8.0 * k + seed,
                     "agent": {"episode_return": slope * k},
                     "analytic": {"episode_return": 894.0}} for k in range(1, 6)]  # fmt: skip
         (run_dir / "evaluations.json").write_text(json.dumps(history))
@@ -416,7 +417,10 @@ def test_learning_curves_band_over_seeds_against_steps_and_wall_time(tmp_path: P
     walls = [(e["time/wall_time"], e["agent"]) for e in groups["sac_A"]]
     wall_grid, _, _, _ = plots._seed_band(walls)  # type: ignore[misc]
     assert (wall_grid.min(), wall_grid.max()) == (30.0, 50.0)  # the range all seeds cover
+    cpus = [(e["time/learning_cpu_time"], e["agent"]) for e in groups["sac_A"]]
+    cpu_grid, _, _, _ = plots._seed_band(cpus)  # type: ignore[misc]
+    assert (cpu_grid.min(), cpu_grid.max()) == (10.0, 40.0)
     assert plots._curve_group(tmp_path / "ppo_B" / "seed_2") == "ppo_B"  # --seeds folders
     assert plots.learning_curves(runs, tmp_path) == ["learning_curves.png"]
     pixels = image.imread(tmp_path / "learning_curves.png")
-    assert pixels.shape[1] > pixels.shape[0]  # one row of two panels
+    assert pixels.shape[1] > 2 * pixels.shape[0]  # one row of three panels

@@ -29,6 +29,10 @@ def read_progress(run: Path) -> dict[str, np.ndarray]:
                 "time/total_timesteps": np.array([float(r["timesteps"]) for r in history]),
                 # s since the run started (training and evaluations; NaN in older logs)
                 "time/wall_time": np.array([float(r.get("wall_time", math.nan)) for r in history]),
+                # CPU s of learning, the protocol's budget clock (NaN in older logs)
+                "time/learning_cpu_time": np.array(
+                    [float(r.get("learning_cpu_time", math.nan)) for r in history]
+                ),
                 "eval/mean_reward": np.array(
                     [float(r["agent"]["episode_return"]) for r in history]
                 ),

@@ -400,8 +400,10 @@ BASELINE_CURVE = "eval/analytic_mean_reward"
 CURVE_AXES = (
     ("time/total_timesteps", "environment steps"),
     ("time/wall_time", "wall time (s, one core)"),
+    ("time/learning_cpu_time", "CPU time of learning (s, one core)"),
 )
-"""The two x axes of the learning curves."""
+"""The x axes of the learning curves; the CPU time is the protocol's budget clock, which a
+busy machine does not stretch as it stretches the wall time (docs/protocol.md §2)."""
 CURVE_POINTS = 60
 """Points of the common grid the seeds' curves are interpolated onto for the band."""
 
@@ -476,17 +478,18 @@ def _draw_curves(axis: Any, entries: Sequence[Mapping[str, np.ndarray]], x_key: 
 
 def learning_curves(runs: Sequence[Path], out: Path) -> list[str]:
     """``learning_curves.png``: one row per policy (its training runs grouped across seeds by
-    :func:`_curve_group`), the evaluation return against environment steps (left) and
-    against wall time (right): the seeds' mean, their range as a band, and the analytic
-    baseline's return on the same seeds as a dashed line. Episode returns of different
-    scenarios differ in length, so every policy has its own axes."""
+    :func:`_curve_group`), the evaluation return against environment steps, wall time and
+    the CPU time of learning (:data:`CURVE_AXES`): the seeds' mean, their range as a band,
+    and the analytic baseline's return on the same seeds as a dashed line. Episode returns
+    of different scenarios differ in length, so every policy has its own axes."""
     plt = _pyplot()
     if plt is None:
         return []
     groups = _run_curves(runs)
     if not groups:
         return []
-    fig, axes = plt.subplots(len(groups), 2, figsize=(11, 3.2 * len(groups) + 0.6),
+    fig, axes = plt.subplots(len(groups), len(CURVE_AXES),
+                             figsize=(5.5 * len(CURVE_AXES), 3.2 * len(groups) + 0.6),
                              squeeze=False)  # fmt: skip
     for row, (group, entries) in zip(axes, groups.items(), strict=True):
         for axis, (x_key, x_label) in zip(row, CURVE_AXES, strict=True):

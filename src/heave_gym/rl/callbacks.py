@@ -217,6 +217,12 @@ class CpuTimeBudget(BaseCallback):
         return True
 
 
+def _last_time(history: Sequence[Mapping[str, Any]], key: str) -> float:
+    """The last evaluation's ``key`` (s) in ``history``, or 0 (none, or a log without it)."""
+    value = history[-1].get(key) if history else None
+    return float(value) if value is not None else 0.0
+
+
 class BaselineEvalCallback(BaseCallback):
     """Every ``eval_freq`` env steps, evaluate the agent and the analytic baseline on the same
     fixed seeds; log both to TensorBoard (``eval/agent/*``, ``eval/analytic/*``) and stdout.
@@ -259,14 +265,16 @@ class BaselineEvalCallback(BaseCallback):
         self.last_eval = -1
         returns = [h["agent"]["episode_return"] for h in self.history]
         self.best_return = max(returns) if returns else -math.inf
-        # wall time of the run: earlier sessions' (a resumed run) plus this one's
-        earlier = [h.get("wall_time") for h in self.history]
-        self.wall_offset = float(earlier[-1]) if earlier and earlier[-1] is not None else 0.0
+        # wall and CPU time of the run: earlier sessions' (a resumed run) plus this one's
+        self.wall_offset = _last_time(self.history, "wall_time")
+        self.cpu_offset = _last_time(self.history, "learning_cpu_time")
         self.session_start = time.monotonic()
+        self.session_cpu_start = time.process_time()
 
     def _on_training_start(self) -> None:
         self.last_eval = self.model.num_timesteps
         self.session_start = time.monotonic()
+        self.session_cpu_start = time.process_time()
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.num_timesteps - self.last_eval >= self.eval_freq:
@@ -303,6 +311,8 @@ class BaselineEvalCallback(BaseCallback):
             "timesteps": steps,
             "time": time.time(),
             "wall_time": self.wall_offset + time.monotonic() - self.session_start,
+            # the budget's clock (CpuTimeBudget): CPU s of this process since learning started
+            "learning_cpu_time": self.cpu_offset + time.process_time() - self.session_cpu_start,
             "seeds": self.seeds,
             "agent": _means(agent["summary"]),
             "analytic": _means(baseline["summary"]),
