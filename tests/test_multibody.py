@@ -118,7 +118,7 @@ def test_mass_matrix_independent_of_rates_and_gravity() -> None:
 
 
 def test_solve_spd4_matches_numpy() -> None:
-    """Cholesky solve against numpy.linalg.solve on crane mass matrices and random SPD
+    """The LDLᵀ solve against numpy.linalg.solve on crane mass matrices and random SPD
     matrices (condition numbers up to ~1e6)."""
     rng = np.random.default_rng(5)
     mats = [model(q, np.zeros(4), G)[0] for q in random_poses(50, seed=6)]

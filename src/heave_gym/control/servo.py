@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from heave_gym.model._jit import FASTMATH, NO_REFCOUNT
-from heave_gym.model.kinematics import jacobian
+from heave_gym.model.kinematics import jacobian_trig
 from heave_gym.model.layout import (
     C_AA,
     C_DPN,
@@ -137,7 +137,31 @@ def resolve_redundancy(
 
     ``pinv`` is a 3×2 scratch array for J_W†; ``q`` holds at least q1..q3.
     """
-    j11, j12, j13, j21, j22, j23 = jacobian(q[0], q[1], q[2], p[P_L1], p[P_L2])
+    resolve_redundancy_trig(
+        p, gains, q, math.sin(q[0]), math.cos(q[0]), math.sin(q[1]), math.cos(q[1]), xd1, xd2,
+        pinv, qd_out,
+    )  # fmt: skip
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def resolve_redundancy_trig(
+    p: np.ndarray,
+    gains: np.ndarray,
+    q: np.ndarray,
+    s1: float,
+    c1: float,
+    s2: float,
+    c2: float,
+    xd1: float,
+    xd2: float,
+    pinv: np.ndarray,
+    qd_out: np.ndarray,
+) -> None:
+    """:func:`resolve_redundancy` given sin and cos of q1 and q2 (the kernel's drive shares
+    them with the cylinder geometry)."""
+    s12 = s1 * c2 - c1 * s2  # sin(q1 − q2)
+    c12 = c1 * c2 + s1 * s2
+    j11, j12, j13, j21, j22, j23 = jacobian_trig(s1, c1, s12, c12, q[2], p[P_L1], p[P_L2])
     # W_i = 1/(v^U − v^L)² so W⁻¹_i = (2 v_lim)²
     w1 = (2.0 * gains[G_VLIM]) ** 2
     w2 = (2.0 * gains[G_VLIM + 1]) ** 2

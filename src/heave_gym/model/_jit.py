@@ -16,6 +16,11 @@ FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
 # took about 40 % of a control step (perf, `benchmarks/kernel_ab.py speed`).
 NO_REFCOUNT = {"_nrt": False}
 
+# Division by zero gives inf or NaN, as IEEE arithmetic does, instead of numba's default
+# ZeroDivisionError: a blown-up state (a zero pivot of the mass matrix) then reaches the
+# kernel's non-finite-state check and its NonFiniteStateError, which names the cause.
+IEEE_DIVISION = {"error_model": "numpy"}
+
 # States that decay towards zero (a spool at rest, a rate filter on a still joint) pass through
 # subnormal numbers, on which every operation costs ~100 cycles: a holding crane's control step
 # took 1.4x as long. No state or signal of the model is physical below this magnitude (SI

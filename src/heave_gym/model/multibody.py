@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from heave_gym.model._jit import FASTMATH
+from heave_gym.model._jit import FASTMATH, IEEE_DIVISION
 from heave_gym.model.layout import (
     P_COM1,
     P_COM2,
@@ -354,24 +354,40 @@ def add_base_rotation_trig(
     bias[3] += p[P_JC] * wdd
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always", **IEEE_DIVISION)
 def solve_spd4(M: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
-    """Solve M out = rhs for a symmetric positive definite 4×4 M by Cholesky (no allocation)."""
-    l00 = math.sqrt(M[0, 0])
-    l10 = M[1, 0] / l00
-    l20 = M[2, 0] / l00
-    l30 = M[3, 0] / l00
-    l11 = math.sqrt(M[1, 1] - l10 * l10)
-    l21 = (M[2, 1] - l20 * l10) / l11
-    l31 = (M[3, 1] - l30 * l10) / l11
-    l22 = math.sqrt(M[2, 2] - l20 * l20 - l21 * l21)
-    l32 = (M[3, 2] - l30 * l20 - l31 * l21) / l22
-    l33 = math.sqrt(M[3, 3] - l30 * l30 - l31 * l31 - l32 * l32)
-    y0 = rhs[0] / l00
-    y1 = (rhs[1] - l10 * y0) / l11
-    y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22
-    y3 = (rhs[3] - l30 * y0 - l31 * y1 - l32 * y2) / l33
-    out[3] = y3 / l33
-    out[2] = (y2 - l32 * out[3]) / l22
-    out[1] = (y1 - l21 * out[2] - l31 * out[3]) / l11
-    out[0] = (y0 - l10 * out[1] - l20 * out[2] - l30 * out[3]) / l00
+    """Solve M out = rhs for a symmetric positive definite 4×4 M (no allocation).
+
+    By the square-root-free Cholesky factorisation M = L D Lᵀ (L unit lower triangular, D
+    diagonal): four reciprocals and no square root, which shortens the chain of dependent
+    divisions and roots that every evaluation of the model waits on.
+    """
+    # column 0
+    d0 = M[0, 0]
+    i0 = 1.0 / d0
+    l10 = M[1, 0] * i0
+    l20 = M[2, 0] * i0
+    l30 = M[3, 0] * i0
+    # column 1 (e_ij = l_ij d_j, the unscaled entries)
+    d1 = M[1, 1] - l10 * M[1, 0]
+    i1 = 1.0 / d1
+    e21 = M[2, 1] - l20 * M[1, 0]
+    e31 = M[3, 1] - l30 * M[1, 0]
+    l21 = e21 * i1
+    l31 = e31 * i1
+    # column 2
+    d2 = M[2, 2] - l20 * M[2, 0] - l21 * e21
+    i2 = 1.0 / d2
+    e32 = M[3, 2] - l30 * M[2, 0] - l31 * e21
+    l32 = e32 * i2
+    # column 3
+    d3 = M[3, 3] - l30 * M[3, 0] - l31 * e31 - l32 * e32
+    # L z = rhs, then Lᵀ out = D⁻¹ z
+    z0 = rhs[0]
+    z1 = rhs[1] - l10 * z0
+    z2 = rhs[2] - l20 * z0 - l21 * z1
+    z3 = rhs[3] - l30 * z0 - l31 * z1 - l32 * z2
+    out[3] = z3 / d3
+    out[2] = z2 * i2 - l32 * out[3]
+    out[1] = z1 * i1 - l21 * out[2] - l31 * out[3]
+    out[0] = z0 * i0 - l10 * out[1] - l20 * out[2] - l30 * out[3]

@@ -38,8 +38,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from heave_gym.control.servo import resolve_redundancy, servo_opening
-from heave_gym.model._jit import FASTMATH, NO_REFCOUNT, flush_tiny
+from heave_gym.control.servo import resolve_redundancy_trig, servo_opening
+from heave_gym.model._jit import FASTMATH, IEEE_DIVISION, NO_REFCOUNT, flush_tiny
 from heave_gym.model.hydraulics import (
     bristle_rate,
     bristle_relaxation_rate,
@@ -229,7 +229,7 @@ def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.nda
     trig[4], trig[5] = _rotate(trig0[4], trig0[5], x[3], xs[3])
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
 def _hydraulic_rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -577,13 +577,23 @@ def _substep_command(
                 meas[j] = x[j]
                 meas[3 + j] = x[S_QD + j]
                 meas[6 + j] = x[S_PA + j]
+        # one sin/cos pair per measured angle serves the Jacobian and the cylinder geometry
+        s1, c1 = math.sin(meas[0]), math.cos(meas[0])
+        s2, c2 = math.sin(meas[1]), math.cos(meas[1])
         if mode == MODE_TOOLPOINT_VELOCITY:
-            resolve_redundancy(nominal, gains, meas, command[0], command[1], pinv, qd_ref)
+            resolve_redundancy_trig(
+                nominal, gains, meas, s1, c1, s2, c2, command[0], command[1], pinv, qd_ref
+            )
         else:
             for j in range(3):
                 qd_ref[j] = command[j]
         for j in range(3):
-            _, arm = cylinder_geometry(nominal, j, meas[j])
+            if j == 0:
+                _, arm = cylinder_geometry_trig(nominal, 0, meas[0], s1, c1)
+            elif j == 1:
+                _, arm = cylinder_geometry_trig(nominal, 1, meas[1], s2, c2)
+            else:
+                arm = 1.0  # the telescope's cylinder acts along the joint
             u = servo_opening(
                 nominal, gains, j, arm * qd_ref[j], arm * meas[3 + j], meas[6 + j], servo_state, dt
             )
