@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
+from numba import njit, prange, types
 from numba.experimental import structref
 
 from heave_gym.envs.layouts import N_POSE_OBSERVATION, OBS, K, R, T, scaled
@@ -324,6 +324,62 @@ def post_step(
         costs[i, K.pendulum_angle] = 1.0 if abs(swing) > cost_angle else 0.0
 
 
+POST_STEP_BLOCKS = 16
+"""Blocks of rows :func:`post_step_blocks` hands to the threads (a constant: asking numba for
+its thread count inside a compiled function would keep it out of the cache)."""
+
+
+@njit(cache=True, parallel=True)
+def post_step_blocks(
+    state: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    heave_amp: np.ndarray,
+    heave_omega: np.ndarray,
+    heave_phase: np.ndarray,
+    surge_pitch: np.ndarray,
+    in_plane: np.ndarray,
+    time: np.ndarray,
+    keys: np.ndarray,
+    steps: np.ndarray,
+    imu_bias: np.ndarray,
+    sensor_vec: np.ndarray,
+    noise_on: bool,
+    ref: np.ndarray,
+    center: np.ndarray,
+    scale: np.ndarray,
+    bound: float,
+    action: np.ndarray,
+    previous_action: np.ndarray,
+    weights: np.ndarray,
+    scales: np.ndarray,
+    diag: np.ndarray,
+    cost_angle: float,
+    sense: np.ndarray,
+    dt: float,
+    rows: np.ndarray,
+    measurement: np.ndarray,
+    obs: np.ndarray,
+    truth: np.ndarray,
+    terms: np.ndarray,
+    costs: np.ndarray,
+) -> None:
+    """Threaded :func:`post_step`: ``rows`` in :data:`POST_STEP_BLOCKS` blocks that the numba
+    threads share, each block a call of the serial :func:`post_step` (rows are independent, so
+    the bits are the same). Called from Python by the vector env's threaded branch, like
+    ``kernel.advance_parallel``."""
+    n_blocks = min(POST_STEP_BLOCKS, rows.shape[0])
+    for b in prange(n_blocks):
+        lo = b * rows.shape[0] // n_blocks
+        hi = (b + 1) * rows.shape[0] // n_blocks
+        post_step(
+            state, plant, nominal, heave_amp, heave_omega, heave_phase, surge_pitch, in_plane,
+            time, keys, steps, imu_bias, sensor_vec, noise_on, ref, center, scale, bound, action,
+            previous_action, weights, scales, diag, cost_angle, sense, dt, rows[lo:hi],
+            measurement, obs, truth, terms, costs,
+        )  # fmt: skip
+
+
 # --- the fused control step -----------------------------------------------------------------
 # What env_step reports (its return value).
 STEP_OK = 0
@@ -394,7 +450,7 @@ def new_step_arrays(
 
 
 @njit(cache=True)
-def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) -> int:
+def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int:
     """One control step of every row of a task, in one compiled call; returns a ``STEP_*``.
 
     With ``clip`` the agent's ``action`` ((N, dim) or (dim,) for one row, any real dtype) is
@@ -402,20 +458,21 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
     :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
     Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
     already written and ``action`` is not read. Then, as ``CraneBatch.step``: the serial
-    kernel (``advance``) over one control period unless not ``run_kernel`` (the caller ran
-    ``advance_parallel``, which a cached function cannot call: its cache entry crashes when
-    loaded), the clock, and the checks for a non-finite state and joint rates beyond their
-    bounds (which return at once, leaving the rest of the step undone, for the caller to
-    raise the batch's error); then as ``CraneTask.step``: the step counters,
-    :func:`post_step`, the previous action and :func:`step_outcome` into ``s.reward`` …
-    ``s.truncated``, and each row's supply energy (J) into ``s.supply_energy``.
+    kernel (``advance``) over one control period, the clock, and the checks for a non-finite
+    state and joint rates beyond their bounds (which return at once, leaving the rest of the
+    step undone, for the caller to raise the batch's error); then as ``CraneTask.step``: the
+    step counters, :func:`post_step` and :func:`finish_step`.
+
+    Without ``serial`` the caller has run ``kernel.advance_parallel`` before this call and
+    runs :func:`post_step_blocks` and :func:`finish_step` after it returns ``STEP_OK`` (a
+    cached function cannot call a threaded one: its cache entry crashes when loaded).
     """
     n = s.clipped.shape[0]
     if clip:
         rows = action.ravel().reshape(s.clipped.shape)  # (dim,) for one row; any layout
         if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
             return STEP_BAD_ACTION
-    if run_kernel:
+    if serial:
         advance(
             s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
             s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
@@ -432,6 +489,8 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
     for i in range(n):
         s.steps[i] += 1
         s.clipped_actions[i] += s.was_clipped[i]
+    if not serial:
+        return STEP_OK
     post_step(
         s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega, s.heave_phase,
         s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias, s.sensor_vec,
@@ -439,6 +498,16 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
         s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt, s.rows, s.measurement,
         s.observation, s.truth, s.terms, s.costs,
     )  # fmt: skip
+    finish_step(s)
+    return STEP_OK
+
+
+@njit(cache=True)
+def finish_step(s: StepArrays) -> None:
+    """The end of :func:`env_step` after the post-step: the previous action, then
+    :func:`step_outcome` into ``s.reward`` … ``s.truncated``, each row's supply energy (J)
+    into ``s.supply_energy`` and the rows of info values (:func:`info_rows`)."""
+    n = s.clipped.shape[0]
     s.previous_action[:] = s.clipped
     step_outcome(
         s.truth, s.terms, s.costs, s.steps, s.max_angle, s.max_error, s.max_steps, s.reward,
@@ -450,7 +519,6 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, run_kernel: bool) ->
         s.truth, s.terms, s.cost, s.costs, s.was_clipped, s.clipped_actions, s.supply_energy,
         s.info,
     )  # fmt: skip
-    return STEP_OK
 
 
 @njit(cache=True)

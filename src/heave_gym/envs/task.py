@@ -22,9 +22,11 @@ from heave_gym.envs._compiled import (
     StepArrays,
     clip_and_scale,
     env_step,
+    finish_step,
     info_rows,
     new_step_arrays,
     post_step,
+    post_step_blocks,
     step_outcome,
 )
 from heave_gym.envs.config import ACTION_MODES, MODEL_TIERS, EnvConfig, RewardWeights
@@ -383,10 +385,13 @@ class CraneTask:
         if arrays is None:  # the first step since a reset (rows never lose their episode)
             self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
-        if use_threads(self.n):  # the threaded driver, which a compiled call cannot run
+        if use_threads(self.n):  # the threaded drivers, which a compiled call cannot run
             self._write_command(action)
             self.batch.advance_kernel(self.kernel_mode)
             status = env_step(arrays, self._clipped, False, False)
+            if status == STEP_OK:
+                self._post_step(self._all_rows, self._clipped, self.batch.diag, post_step_blocks)
+                finish_step(arrays)
         else:
             status = STEP_BAD_ACTION
             if (
@@ -513,9 +518,13 @@ class CraneTask:
         result["supply_energy"] = diag[:, kernel.D_SUPPLY_ENERGY].copy()
         return result
 
-    def _post_step(self, rows: np.ndarray, action: np.ndarray, diag: np.ndarray) -> None:
+    def _post_step(
+        self, rows: np.ndarray, action: np.ndarray, diag: np.ndarray, driver: Any = post_step
+    ) -> None:
+        """:func:`~heave_gym.envs._compiled.post_step` (or the threaded ``driver``) of
+        ``rows`` on the task's arrays, for the clipped ``action`` and the kernel's ``diag``."""
         b = self.batch
-        post_step(
+        driver(
             b.state,
             b.plant,
             self.nominal_plant,
