@@ -419,18 +419,24 @@ def test_a_model_that_does_not_fit_the_scenario_is_the_same_error_everywhere(
     assert not (tmp_path / "bench" / "cells").exists()  # refused before any rollout
 
 
+def _train_seeds(scenario: str, out: Path, *seeds_and_executor: str) -> Any:
+    """``heave-gym train`` of a 64-step kinematic PPO in a subprocess, with the given
+    ``--seeds`` (and executor) arguments, into ``out``."""
+    argv = ["--algo", "ppo", "--env", ENV_ID, "--timesteps", "64", "--n-envs", "2",
+            "--env-kwargs", "model=kinematic", f"scenario={scenario}",
+            "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1",
+            "--eval-freq", "0", "--eval-seeds", "501", "--verbose", "0", "--no-progress-bar",
+            *seeds_and_executor, "--out", str(out)]  # fmt: skip
+    return subprocess.run([sys.executable, "-m", "heave_gym.cli", "train", *argv],
+                          capture_output=True, text=True, timeout=600, check=False)  # fmt: skip
+
+
 def test_seeds_train_as_ray_tasks(tmp_path: Path, short_scenario: str) -> None:
     """``--executor ray``: each seed a Ray task running its own single-threaded process, the
     runs the same as the local executor's (a local Ray cluster here)."""
     pytest.importorskip("ray")
     out = tmp_path / "ray"
-    argv = ["--algo", "ppo", "--env", ENV_ID, "--timesteps", "64", "--n-envs", "2",
-            "--env-kwargs", "model=kinematic", f"scenario={short_scenario}",
-            "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1",
-            "--eval-freq", "0", "--eval-seeds", "501", "--verbose", "0", "--no-progress-bar",
-            "--seeds", "0", "2", "--executor", "ray", "--out", str(out)]  # fmt: skip
-    result = subprocess.run([sys.executable, "-m", "heave_gym.cli", "train", *argv],
-                            capture_output=True, text=True, timeout=600, check=False)  # fmt: skip
+    result = _train_seeds(short_scenario, out, "--seeds", "0", "2", "--executor", "ray")
     assert result.returncode == 0, result.stderr
     assert "seeds [0, 2]: all finished" in result.stderr
     runs = {seed: json.loads((out / f"seed_{seed}" / "metadata.json").read_text())
@@ -445,13 +451,7 @@ def test_seeds_train_as_separate_single_threaded_processes(
     tmp_path: Path, short_scenario: str
 ) -> None:
     out = tmp_path / "seeds"
-    argv = ["--algo", "ppo", "--env", ENV_ID, "--timesteps", "64", "--n-envs", "2",
-            "--env-kwargs", "model=kinematic", f"scenario={short_scenario}",
-            "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1",
-            "--eval-freq", "0", "--eval-seeds", "501", "--verbose", "0", "--no-progress-bar",
-            "--seeds", "1", "3", "--jobs", "2", "--out", str(out)]  # fmt: skip
-    result = subprocess.run([sys.executable, "-m", "heave_gym.cli", "train", *argv],
-                            capture_output=True, text=True, timeout=600, check=False)  # fmt: skip
+    result = _train_seeds(short_scenario, out, "--seeds", "1", "3", "--jobs", "2")
     assert result.returncode == 0, result.stderr
     runs = {seed: json.loads((out / f"seed_{seed}" / "metadata.json").read_text())
             for seed in (1, 3)}  # fmt: skip
@@ -460,7 +460,5 @@ def test_seeds_train_as_separate_single_threaded_processes(
     assert len(processes) == 2 and os.getpid() not in processes
     assert all(run["torch_threads"] == 1 for run in runs.values())
     assert runs[1]["command"][-4:] == ["--seed", "1", "--out", str(out / "seed_1")]
-    bad = subprocess.run([sys.executable, "-m", "heave_gym.cli", "train", *argv[:-7],
-                          "--seeds", "2", "2"], capture_output=True, text=True, timeout=120,
-                         check=False)  # fmt: skip
+    bad = _train_seeds(short_scenario, tmp_path / "bad", "--seeds", "2", "2")
     assert bad.returncode == 2 and "[2] given more than once" in bad.stderr

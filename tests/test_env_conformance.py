@@ -28,6 +28,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import heave_gym
+from _compare import assert_identical
 from heave_gym.envs import ACTION_MODES, HeaveCraneEnv, load_scenario
 from heave_gym.model.layout import P_BETA
 from heave_gym.sim.simulator import NonFiniteStateError
@@ -53,21 +54,6 @@ INFO_KEYS = {
 def _ids(combo: tuple[str, str, str]) -> str:
     env_id, mode, model = combo
     return f"{env_id.split('-')[1]}-{mode}-{model}"
-
-
-def _assert_same(a: Any, b: Any, where: str) -> None:
-    """Exact equality of observations, rewards and (nested) infos."""
-    if isinstance(a, dict):
-        assert a.keys() == b.keys(), where
-        for key in a:
-            _assert_same(a[key], b[key], f"{where}[{key!r}]")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for k, (x, y) in enumerate(zip(a, b, strict=True)):
-            _assert_same(x, y, f"{where}[{k}]")
-    else:
-        assert type(a) is type(b), f"{where}: {type(a)} vs {type(b)}"
-        np.testing.assert_array_equal(a, b, err_msg=where)
 
 
 def _rollout(env: gym.Env, seed: int, n_steps: int) -> list[tuple[Any, ...]]:
@@ -107,7 +93,7 @@ def test_same_seed_same_trajectory(combo: tuple[str, str, str]) -> None:
     for other in (second, again):
         assert len(first) == len(other)
         for k, (a, b) in enumerate(zip(first, other, strict=True)):
-            _assert_same(list(a), list(b), f"step {k}")
+            assert_identical(list(a), list(b), f"step {k}")
 
 
 def test_different_seeds_differ() -> None:
@@ -128,7 +114,7 @@ def test_env_copies_continue_identically(model: str, how: str) -> None:
     twin = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
     for k in range(20):
         action = rng.uniform(-1, 1, 2).astype(np.float32)
-        _assert_same(list(env.step(action)), list(twin.step(action)), f"step {k}")
+        assert_identical(list(env.step(action)), list(twin.step(action)), f"step {k}")
     # and the copies are independent
     env.step(np.ones(2, dtype=np.float32))
     assert env.unwrapped.task.steps[0] == twin.unwrapped.task.steps[0] + 1

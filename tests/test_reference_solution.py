@@ -209,3 +209,25 @@ def test_stage_angles_are_sin_and_cos_to_rounding() -> None:
                 assert error == 0.0  # libm's own values beyond the series' range
             worst = max(worst, float(error))
     assert worst <= 2 * np.spacing(1.0), worst
+
+
+def test_a_scratch_of_the_wrong_size_is_refused() -> None:
+    """``_advance_row`` carves its work arrays out of one scratch array; one that is not
+    ``scratch_size(n_sub)`` floats (the layout and the size disagreeing) raises instead of
+    truncating a work array or writing past the end."""
+    from heave_gym.sim.simulator import CraneBatch
+
+    batch = CraneBatch(load_rig())
+    batch.reset_row(0, q=(0.785, 1.0, 0.25, 0.1))
+    b, row = batch, 0
+    args = (b.state[row], b.servo_state[row], b.plant[row], b.nominal, b.gains,
+            b.heave_amp[row], b.heave_omega[row], b.heave_phase[row], b.surge_pitch[row],
+            b.command[row], kernel.MODE_VALVE, b.tier, b.time[row], b.dt, b.n_sub, b.diag[row],
+            b.sense[row], b.noise_keys[row], False)  # fmt: skip
+    before = b.state[row].copy()
+    for size in (kernel.scratch_size(b.n_sub) - 1, kernel.scratch_size(b.n_sub) + 1):
+        with pytest.raises(ValueError, match=r"scratch_size\(n_sub\)"):
+            kernel._advance_row(*args, np.empty(size))
+    np.testing.assert_array_equal(b.state[row], before)  # refused before any sub-step
+    kernel._advance_row(*args, np.empty(kernel.scratch_size(b.n_sub)))
+    assert np.all(np.isfinite(b.state[row]))

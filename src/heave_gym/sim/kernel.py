@@ -737,6 +737,8 @@ def _advance_row(
     at += 9
     trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
     trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
+    if at + 2 * N_TRIG != scratch.shape[0]:  # the layout above and scratch_size must agree
+        raise ValueError("_advance_row: scratch must hold scratch_size(n_sub) floats")
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
