@@ -18,8 +18,9 @@ Part 3, batches: env-steps per second of scenario C through
 adapter (:func:`heave_gym.sb3.make_vec_env`, without its ``VecMonitor``), N = 256 by default,
 random actions; numba's threads on every core unless ``NUMBA_NUM_THREADS`` says otherwise.
 
-Part 4, a profile of one single-env step: the physics kernel alone, the fused compiled call
-around it, the info dict, the rest of the env's step and Gymnasium's wrappers (µs and share).
+Part 4, a profile of one single-env step of each tier: the physics kernel alone, the fused
+compiled call around it, the info dict, the rest of the env's step and Gymnasium's wrappers (µs
+and share).
 
 The machine's load (1-minute average, before and after), its core count and the thread
 settings are printed with the tables. Figures are medians over repeats.
@@ -240,8 +241,8 @@ def kernel_table(repeats: int, physics_rate: float | None) -> None:
                 )
 
 
-def step_profile(steps: int, rounds: int) -> None:
-    """Part 4: where one step of ``gym.make("HeaveCrane-ScenarioC-v0")`` (full model, zero
+def step_profile(model: str, steps: int, rounds: int) -> None:
+    """Part 4: where one step of ``gym.make("HeaveCrane-ScenarioC-v0", model=model)`` (zero
     actions) goes: the physics kernel alone (``kernel.advance`` on the env's own arrays), the
     fused compiled call around it (action, post-step bookkeeping, reward, cost, dispatch), the
     info dict, the rest of the env's ``step`` (observation copy, scalars) and Gymnasium's
@@ -249,7 +250,7 @@ def step_profile(steps: int, rounds: int) -> None:
     medians."""
     from heave_gym.sim import kernel
 
-    env = gym.make("HeaveCrane-ScenarioC-v0")
+    env = gym.make("HeaveCrane-ScenarioC-v0", model=model)
     base = env.unwrapped
     task = base.task  # type: ignore[attr-defined]
     batch = task.batch
@@ -301,7 +302,7 @@ def step_profile(steps: int, rounds: int) -> None:
         ),
         ("Gymnasium's wrappers", us["gym.make(...).step"] - us["HeaveCraneEnv.step (unwrapped)"]),
     )
-    header = f"{'one step of HeaveCrane-ScenarioC-v0, hydraulic':<48} {'µs':>7} {'share':>7}"
+    header = f"{f'one step of HeaveCrane-ScenarioC-v0, {model}':<48} {'µs':>7} {'share':>7}"
     print(header)
     print("-" * len(header))
     total = us["gym.make(...).step"]
@@ -343,8 +344,9 @@ def main() -> None:
         vector_envs(args.vector_n, steps=max(20, 40000 // args.vector_n), repeats=repeats)
         print()
     if args.part in ("profile", "all"):
-        step_profile(steps=1000, rounds=repeats)
-        print()
+        for model in ("hydraulic", "kinematic"):
+            step_profile(model, steps=1000, rounds=repeats)
+            print()
     print(f"machine at the end: {_machine()}")
 
 

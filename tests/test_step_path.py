@@ -73,6 +73,19 @@ def random_action(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarra
     return action.astype(np.float32) if rng.random() < 0.5 else action
 
 
+def unusual_layout(action: np.ndarray, step: int) -> np.ndarray:
+    """``action`` with the same values, now and then in an array the direct compiled call
+    must not take: strided, big-endian, read-only (each is a different numba type)."""
+    if step % 5 == 1:
+        return np.repeat(action, 2)[::2]  # not contiguous
+    if step % 5 == 3:
+        return action.astype(action.dtype.newbyteorder(">"))
+    if step % 10 == 4:
+        action = action.copy()
+        action.flags.writeable = False
+    return action
+
+
 @pytest.mark.parametrize("env_id", SCENARIOS)
 @pytest.mark.parametrize("model", ["hydraulic", "kinematic"])
 @pytest.mark.parametrize("action_mode", ["valve", "toolpoint_velocity"])
@@ -91,12 +104,15 @@ def test_single_env_fused_step_is_the_checked_step(
         action = (random_action(rng, fused.action_space.shape) * scale).astype(np.float32)
         if step % 7 == 0:
             action = action.astype(np.float64) * 4.0  # clipped, float64
+        action = unusual_layout(action, step)
         ours = fused.step(action)
         assert_identical(ours, checked_single_step(checked, action), f"step {step}")
         if ours[2] or ours[3]:
             ends += 1
             assert_identical(fused.reset(), checked_reset(checked), f"reset after step {step}")
     assert fused.task.clipped_actions[0] > 0  # the clipping was exercised
+    # the usual actions took env_step's compiled function without the dispatch
+    assert set(fused.task._step_entries) == {np.dtype(np.float32), np.dtype(np.float64)}
 
 
 def test_residual_mode_and_checked_actions_take_the_same_path() -> None:

@@ -9,6 +9,7 @@ of small numpy operations. Every column is named by the tables of
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit, prange, types
@@ -500,6 +501,35 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
     )  # fmt: skip
     finish_step(s)
     return STEP_OK
+
+
+_ACTION_TYPES = {np.dtype(np.float32): types.float32, np.dtype(np.float64): types.float64}
+_STEP_ENTRIES: dict[tuple, Any] = {}
+
+
+def env_step_entry(arrays: StepArrays, dtype: np.dtype, ndim: int) -> Any:
+    """:func:`env_step`'s compiled function for ``arrays``' type and a C-contiguous action of
+    ``dtype`` (float32 or float64) and ``ndim`` dimensions, called without numba's dispatch.
+
+    The dispatcher works out the type of every argument at each call, and a StructRef has no
+    fast type fingerprint: that costs ≈ 0.7 µs of a ≈ 20 µs single-env step. The function
+    returned here (``Dispatcher.get_overload``, the overload's entry point) converts the
+    arguments directly, checking an array's dtype but not its dimensions or layout, so the
+    caller must pass exactly an action of this dtype, ``ndim`` and C order, with ``arrays``
+    of this type (or another ``StepArrays`` of the same type). Compiled (or loaded from the
+    cache) at the first request of each signature, then kept."""
+    signature = (
+        arrays._numba_type_,
+        types.Array(_ACTION_TYPES[np.dtype(dtype)], ndim, "C"),
+        types.boolean,
+        types.boolean,
+    )
+    entry = _STEP_ENTRIES.get(signature)
+    if entry is None:
+        if signature not in env_step.overloads:
+            env_step.compile(signature)
+        entry = _STEP_ENTRIES[signature] = env_step.get_overload(signature)
+    return entry
 
 
 @njit(cache=True)

@@ -22,6 +22,7 @@ from heave_gym.envs._compiled import (
     StepArrays,
     clip_and_scale,
     env_step,
+    env_step_entry,
     finish_step,
     info_rows,
     new_step_arrays,
@@ -74,36 +75,54 @@ _COSTS_AT = _COST_AT + 1
 _CLIPPED_AT = _COSTS_AT + len(COST_TERMS)
 
 
-def _info_builder_source() -> str:
-    """Python source of ``_info_dict(values, row)``: the info dict of a row of info values
-    as one dict display. ``values`` is the row's ``tolist()``, ``row`` the row itself (a
-    copy the caller does not change: the truth arrays are views of it). Generated from the
-    layouts' tables, as ``collections.namedtuple`` generates its class, because a display
-    of constant keys builds a dict in about a third of the time of ``dict(zip(...))``."""
+def _info_builder_source(batch: bool) -> str:
+    """Python source of the info dict builders, one dict display each, generated from the
+    layouts' tables as ``collections.namedtuple`` generates its class (a display of constant
+    keys builds a dict in about a third of the time of ``dict(zip(...))``).
+
+    ``_info_dict(values, row)``: the single env's info of one row of info values; ``values``
+    is the row's ``tolist()``, ``row`` the row itself (a copy the caller does not change: the
+    truth arrays are views of it). With ``batch``, ``_batch_info_dict(columns)``: the vector
+    env's arrays over rows from ``columns``, the transposed rows of info values (a copy the
+    caller does not change: the arrays are views of it), without the ``"_key"`` masks."""
+    # how one value and one array of ``width`` values are read at column ``k``
+    scalar, vector = (
+        ("columns[{k}]", "columns[{k}:{end}].T") if batch else ("values[{k}]", "row[{k}:{end}]")
+    )
     entries = [
-        f"{name!r}: values[{start}]" if width == 1 else f"{name!r}: row[{start}:{start + width}]"
-        for name, start, width in _TRUTH_SPANS
+        f"{name!r}: " + (scalar.format(k=k) if width == 1 else vector.format(k=k, end=k + width))
+        for name, k, width in _TRUTH_SPANS
     ]
-    terms = ", ".join(f"{name!r}: values[{_TERMS_AT + k}]" for k, name in enumerate(REWARD_NAMES))
-    costs = ", ".join(f"{name!r}: values[{_COSTS_AT + k}]" for k, name in enumerate(COST_NAMES))
+    terms = ", ".join(
+        f"{name!r}: {scalar.format(k=_TERMS_AT + k)}" for k, name in enumerate(REWARD_NAMES)
+    )
+    costs = ", ".join(
+        f"{name!r}: {scalar.format(k=_COSTS_AT + k)}" for k, name in enumerate(COST_NAMES)
+    )
+    count = scalar.format(k=_CLIPPED_AT + 1)
     entries += [
         f"'reward_terms': {{{terms}}}",
-        f"'cost': values[{_COST_AT}]",
+        f"'cost': {scalar.format(k=_COST_AT)}",
         f"'cost_terms': {{{costs}}}",
-        f"'action_clipped': values[{_CLIPPED_AT}] != 0.0",
-        f"'n_actions_clipped': int(values[{_CLIPPED_AT + 1}])",
-        f"'supply_energy': values[{_N_INFO - 1}]",
+        f"'action_clipped': {scalar.format(k=_CLIPPED_AT)} != 0.0",
+        f"'n_actions_clipped': {f'{count}.astype(np.int64)' if batch else f'int({count})'}",
+        f"'supply_energy': {scalar.format(k=_N_INFO - 1)}",
     ]
-    return "def _info_dict(values, row):\n    return {" + ", ".join(entries) + "}\n"
+    head = "def _batch_info_dict(columns):" if batch else "def _info_dict(values, row):"
+    return head + "\n    return {" + ", ".join(entries) + "}\n"
 
 
-_namespace: dict[str, Any] = {}
-exec(_info_builder_source(), _namespace)  # the source is built from the layout tables
+_namespace: dict[str, Any] = {"np": np}
+for _batch in (False, True):
+    exec(_info_builder_source(_batch), _namespace)  # the source is built from the layout tables
 _info_dict = _namespace["_info_dict"]
 """The info dict of a row of info values: ``_info_dict(row.tolist(), row)``; its keys are
 the truth fields in the order of ``layouts.TRUTH``, then ``reward_terms``, ``cost``,
 ``cost_terms``, ``action_clipped``, ``n_actions_clipped`` and ``supply_energy``
 (:func:`_info_builder_source`)."""
+_batch_info_dict = _namespace["_batch_info_dict"]
+"""The vector env's infos without their masks, of rows of info values ``values``:
+``_batch_info_dict(values.T.copy())``, the keys of :data:`_info_dict` with arrays over rows."""
 
 
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -230,7 +249,9 @@ class CraneTask:
         self._action_scale = self._unit_action_scale()
         self._clipped = np.zeros((n, self.action_dim))
         self._was_clipped = np.zeros(n, dtype=bool)
-        self._action_shapes = {(n, self.action_dim)} if self.batched else {(self.action_dim,)}
+        # the action's shape; a batch of one row also takes (dim,)
+        self._action_shape = (n, self.action_dim) if self.batched else (self.action_dim,)
+        self._action_shapes = {self._action_shape}
         if self.batched and n == 1:
             self._action_shapes.add((self.action_dim,))
         self._zero_diag = np.zeros((n, kernel.N_DIAG))
@@ -245,12 +266,14 @@ class CraneTask:
         self.supply_energy = np.zeros(n)
         self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
+        self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle and deepcopy without the fused step's structure: it points at this task's
         arrays (a copy's must point at its own), and the copy rebuilds it at its next step."""
         state = self.__dict__.copy()
         state["_step_arrays"] = None
+        state["_step_entries"] = {}
         return state
 
     # --- reset ----------------------------------------------------------------------------
@@ -385,6 +408,7 @@ class CraneTask:
         if arrays is None:  # the first step since a reset (rows never lose their episode)
             self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
+            self._step_entries = {}
         if use_threads(self.n):  # the threaded drivers, which a compiled call cannot run
             self._write_command(action)
             self.batch.advance_kernel(self.kernel_mode)
@@ -394,13 +418,17 @@ class CraneTask:
                 finish_step(arrays)
         else:
             status = STEP_BAD_ACTION
-            if (
-                self.residual_law is None
-                and type(action) is np.ndarray
-                and action.dtype in _FLOAT_DTYPES
-                and action.shape in self._action_shapes
-            ):
-                status = env_step(arrays, action, True, True)
+            if self.residual_law is None and type(action) is np.ndarray:
+                if action.shape == self._action_shape and action.flags.c_contiguous:
+                    # the usual action: env_step's compiled function without the dispatch
+                    entry = self._step_entries.get(action.dtype)
+                    if entry is None and action.dtype in _FLOAT_DTYPES:
+                        entry = env_step_entry(arrays, action.dtype, action.ndim)
+                        self._step_entries[action.dtype] = entry
+                    if entry is not None:
+                        status = entry(arrays, action, True, True)
+                elif action.dtype in _FLOAT_DTYPES and action.shape in self._action_shapes:
+                    status = env_step(arrays, action, True, True)
             if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
                 self._write_command(action)
                 status = env_step(arrays, self._clipped, False, True)
@@ -560,19 +588,19 @@ class CraneTask:
         )
 
     # --- measurements, observations, truth ---------------------------------------------------
-    def _truth_fields(self, rows: int | slice) -> dict[str, Any]:
-        """The true quantities of ``rows`` (one row: floats and small arrays), in the order of
-        ``layouts.TRUTH``."""
-        fields: dict[str, Any] = {}
-        for field in TRUTH:
-            start = getattr(T, field.name)
-            value = self.truth[rows, start : start + field.width]
-            if field.width == 1:
-                value = float(value[0]) if isinstance(rows, int) else value[:, 0].copy()
-            else:
-                value = value.copy()
-            fields[field.name] = value
-        return fields
+    def _info_values(
+        self, rows: np.ndarray | slice, clipped: np.ndarray, energy: np.ndarray
+    ) -> np.ndarray:
+        """Rows of info values (``_compiled.info_rows``) of ``rows`` from the task's arrays as
+        they are now, with the given clipped flags and supply energies (J), as the fused step
+        writes them into ``_info``."""
+        costs = self.costs[rows]
+        values = np.empty((costs.shape[0], _N_INFO))
+        info_rows(
+            self.truth[rows], self.terms[rows], costs.sum(axis=1), costs, clipped,
+            self.clipped_actions[rows], energy, values,
+        )  # fmt: skip
+        return values
 
     def row_info(self, row: int, result: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
         """The single env's ``info`` for ``row``: true values, reward and cost terms.
@@ -586,13 +614,7 @@ class CraneTask:
             clipped, energy = np.zeros(1, dtype=bool), np.zeros(1)
         else:
             clipped, energy = result["action_clipped"][one], result["supply_energy"][one]
-        costs = self.costs[one]
-        values = np.empty((1, _N_INFO))
-        info_rows(
-            self.truth[one], self.terms[one], costs.sum(axis=1), costs, clipped,
-            self.clipped_actions[one], energy, values,
-        )  # fmt: skip
-        info = self._info_from(values[0])
+        info = self._info_from(self._info_values(one, clipped, energy)[0])
         if result is None and self.randomization is not None:
             info["randomized"] = dict(self.drawn[row])
         return info
@@ -622,22 +644,18 @@ class CraneTask:
         """The vector env's ``infos``: the same keys as :meth:`row_info`, arrays over rows,
         each with Gymnasium's boolean ``"_key"`` mask.
 
-        With randomisation on, ``infos["randomized"]`` holds the drawn parameters of the rows
-        that started an episode in this call (``reset_rows``, all rows when ``result`` is None),
-        its masks True for those rows only.
+        ``result`` is the return of :meth:`step` (None after a reset: zero supply energy, no
+        clipped actions). With randomisation on, ``infos["randomized"]`` holds the drawn
+        parameters of the rows that started an episode in this call (``reset_rows``, all rows
+        when ``result`` is None), its masks True for those rows only.
         """
         n = self.n
-        infos = self._truth_fields(slice(None))
-        infos["reward_terms"] = {
-            name: self.terms[:, k].copy() for k, name in enumerate(REWARD_NAMES)
-        }
-        infos["cost"] = self.costs.sum(axis=1)
-        infos["cost_terms"] = {name: self.costs[:, k].copy() for k, name in enumerate(COST_NAMES)}
-        infos["action_clipped"] = (
-            np.zeros(n, dtype=bool) if result is None else result["action_clipped"].copy()
-        )
-        infos["n_actions_clipped"] = self.clipped_actions.copy()
-        infos["supply_energy"] = np.zeros(n) if result is None else result["supply_energy"].copy()
+        if result is None:
+            clipped, energy = np.zeros(n, dtype=bool), np.zeros(n)
+        else:
+            clipped, energy = result["action_clipped"], result["supply_energy"]
+        values = self._info_values(slice(None), clipped, energy)
+        infos = _batch_info_dict(values.T.copy())  # its arrays are views of this (n_info, N)
         mask = np.ones(n, dtype=bool)
         for key in list(infos):
             if isinstance(infos[key], dict):
