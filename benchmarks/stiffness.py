@@ -5,7 +5,8 @@ imaginary ones with h|λ| < 2.83 (:mod:`heave_gym.sim.stiffness`). For each mode
 LuGre friction at several bristle stiffnesses and the tanh law at several Coulomb smoothing
 velocities (docs/model.md §3.5), this script linearises the rig by central differences at
 the states :class:`~heave_gym.sim.simulator.CraneBatch` screens on construction (at rest
-mid-range, pressed into the lower and the upper end stops) and at a few more poses, and prints
+mid-range and with the telescope retracted, pressed into the lower and the upper end stops)
+and at a few more poses, and prints
 the fastest mode, h|λ| at the tier's physics rate (:data:`heave_gym.sim.simulator.PHYSICS_RATE`)
 against the limit on its ray, what the mode is, and whether the construction screen accepts the
 rig (modes only on the end stops warn, see :func:`heave_gym.sim.simulator.screen_rig`).
@@ -34,6 +35,7 @@ from heave_gym.model.layout import pack_params
 from heave_gym.params import load_rig
 from heave_gym.sim.simulator import (
     PHYSICS_RATE,
+    STOP_STATES,
     TIERS,
     StiffnessError,
     equilibrium_state,
@@ -109,7 +111,7 @@ def randomised(draws: int, seed: int) -> None:
             p = pack_params(drawn)
             for state, x in screen_states(p, tier).items():
                 mode = fastest_modes(p, x, tier, 1.0 / rate, state=state)[0]
-                where = "at rest" if state == "at rest mid-range" else "on the end stops"
+                where = "on the end stops" if state in STOP_STATES else "at rest"
                 worst[where] = max(worst[where], mode.h_lambda / mode.limit)
         for where, ratio in worst.items():
             if ratio == 0.0:

@@ -135,8 +135,9 @@ def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
 
 def _stiffest_draw(tier: str) -> RigParams:
     """Of 200 seeded draws of the default randomisation ranges, the rig whose fastest mode at
-    rest comes nearest RK4's limit at the tier's physics rate (h|λ| / limit 0.67 hydraulic,
-    0.58 kinematic, ``benchmarks/stiffness.py``), with the experiment's valve delay."""
+    rest mid-range comes nearest RK4's limit at the tier's physics rate (h|λ| / limit 0.67
+    hydraulic, 0.58 kinematic, ``benchmarks/stiffness.py``), with the experiment's valve
+    delay."""
     ranges = Randomization(RandomizationRanges(DEFAULT_RANDOMIZATION), RIG)
     rng = np.random.default_rng(0)
     rate, tier_id = PHYSICS_RATE[tier], TIERS_BY_NAME[tier]

@@ -26,6 +26,7 @@ from heave_gym.model.layout import (
     C_QN,
     P_PRELIEF,
     P_PT,
+    P_QLO,
     S_QD,
     cylinder_index,
     pack_params,
@@ -35,6 +36,7 @@ from heave_gym.sim import stiffness
 from heave_gym.sim.simulator import (
     JOINT_RATE_FACTOR,
     PHYSICS_RATE,
+    RETRACTED_STATE,
     TIERS,
     CraneBatch,
     NonFiniteStateError,
@@ -106,6 +108,23 @@ def test_stiff_oil_is_rejected_and_named() -> None:
         "lower hydraulics.bulk_modulus",
         "at rest mid-range",
     )
+
+
+def test_the_retracted_telescope_is_screened_at_rest() -> None:
+    """The telescope's oil spring is stiffest with the telescope retracted (least oil in its
+    chamber A): stiff seals (σ0 = 6·10⁶ N/m) pass at rest mid-range at the production rate
+    but not there, so the screen rejects the rig instead of accepting it with a warning for
+    the end stops only."""
+    overrides = {"cylinders": {name: {"bristle_stiffness": 6e6} for name in ALL_CYLINDERS}}
+    p = pack_params(load_rig(overrides))
+    tier = TIERS["hydraulic"]
+    h = 1.0 / PHYSICS_RATE["hydraulic"]
+    states = screen_states(p, tier)
+    mid = stiffness.fastest_modes(p, states["at rest mid-range"], tier, h)[0]
+    retracted = stiffness.fastest_modes(p, states[RETRACTED_STATE], tier, h)[0]
+    assert not mid.unstable and retracted.unstable
+    assert states[RETRACTED_STATE][2] == p[P_QLO + 2]  # the telescope at its lower limit
+    rejected(overrides, "bristle/friction of the telescope cylinder", RETRACTED_STATE)
 
 
 def test_modes_only_on_the_end_stops_warn_and_lean_on_a_stop_raises() -> None:

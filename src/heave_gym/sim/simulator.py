@@ -81,6 +81,7 @@ def use_threads(n_rows: int) -> bool:
 JOINT_RATE_FACTOR = 10.0
 STOP_OVERRUN = 2e-4  # rad or m past the limits where the screen presses the joints into the stops
 STOP_STATES = ("on the lower end stops", "on the upper end stops")
+RETRACTED_STATE = "at rest, telescope retracted"
 JOINT_RATE_NAMES = ("q1 rate (boom, rad/s)", "q2 rate (knuckle, rad/s)", "q3 rate (telescope, m/s)")
 TIERS = {"hydraulic": kernel.TIER_HYDRAULIC, "kinematic": kernel.TIER_KINEMATIC}
 PHYSICS_RATE = {"hydraulic": 600.0, "kinematic": 200.0}
@@ -201,11 +202,15 @@ def check_latencies(rig: RigParams, physics_rate: float) -> None:
 
 def screen_states(p: np.ndarray, tier: int) -> dict[str, np.ndarray]:
     """The states a rig is screened at on construction: at rest in the middle of the joint
-    ranges and, in the hydraulic tier, pressed into the lower and into the upper end stops."""
+    ranges and, in the hydraulic tier, at rest with the telescope retracted (its oil spring
+    is stiffest there, the fastest mode at rest: docs/model.md §6) and pressed into the lower
+    and into the upper end stops."""
     lo = p[P_QLO : P_QLO + 3]
     hi = p[P_QHI : P_QHI + 3]
-    states = {"at rest mid-range": equilibrium_state(p, (*(0.5 * (lo + hi)), 0.0))}
-    if tier == kernel.TIER_HYDRAULIC:  # the kinematic tier's limits are hard, not stops
+    mid = 0.5 * (lo + hi)
+    states = {"at rest mid-range": equilibrium_state(p, (*mid, 0.0))}
+    if tier == kernel.TIER_HYDRAULIC:  # the kinematic tier has no oil, its limits no stops
+        states[RETRACTED_STATE] = equilibrium_state(p, (mid[0], mid[1], lo[2], 0.0))
         lower, upper = STOP_STATES
         states[lower] = equilibrium_state(p, (*(lo - STOP_OVERRUN), 0.0))
         states[upper] = equilibrium_state(p, (*(hi + STOP_OVERRUN), 0.0))
@@ -274,11 +279,12 @@ def screen_rig(
     The rig ``p`` (packed) is linearised at the states of :func:`screen_states`, or with
     ``initial_joints`` (q1, q2, q3) at rest there, and every eigenvalue λ is rated by h|λ|
     against RK4's limit along its ray (:mod:`heave_gym.sim.stiffness`). A mode the step cannot
-    carry at rest (mid-range or at the initial joints) rejects the rig. One that exists only
-    with the joints pressed into their end stops gives a :class:`StiffnessWarning` instead: a
-    run that keeps off the stops integrates correctly (the 500 Hz convergence study of the
-    nominal rig does); one that leans on a stop chatters there or, once a joint rate leaves
-    :func:`joint_rate_bounds`, is stopped by :class:`PhysicalBoundsError`.
+    carry at rest (mid-range, with the telescope retracted, or at the initial joints)
+    rejects the rig. One that exists only with the joints pressed into their end stops gives
+    a :class:`StiffnessWarning` instead: a run that keeps off the stops integrates correctly
+    (the 500 Hz convergence study of the nominal rig does); one that leans on a stop chatters
+    there or, once a joint rate leaves :func:`joint_rate_bounds`, is stopped by
+    :class:`PhysicalBoundsError`.
     Results are cached per rig, tier, rate and joints, so a rig seen before costs a dictionary
     look-up (and warns once).
 
@@ -355,8 +361,9 @@ class CraneBatch:
     servo
         Inner-loop gains (default: ``configs/controllers/servo.yaml``).
 
-    Every distinct rig is screened on construction (:func:`screen_rig`: at rest mid-range, and
-    with a warning only, pressed into both sets of end stops) and again at each
+    Every distinct rig is screened on construction (:func:`screen_rig` at the states of
+    :func:`screen_states`: at rest, and with a warning only, pressed into both sets of end
+    stops) and again at each
     :meth:`reset_row` at rest at its initial joint positions, so that a rig drawn per episode
     (domain randomisation writes :attr:`plant` before the reset) is screened too. The screen
     is cached per rig; a rig not seen before costs one Jacobian per state (≈ 0.3 ms).
