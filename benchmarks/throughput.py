@@ -19,8 +19,8 @@ adapter (:func:`heave_gym.sb3.make_vec_env`, without its ``VecMonitor``), N = 25
 random actions; numba's threads on every core unless ``NUMBA_NUM_THREADS`` says otherwise.
 
 Part 4, a profile of one single-env step of each tier: the physics kernel alone, the fused
-compiled call around it, the info dict, the rest of the env's step and Gymnasium's wrappers (µs
-and share).
+compiled call around it, the step's return (observation, scalars, info dict), the rest of the
+env's step and Gymnasium's wrappers (µs and share).
 
 The machine's load (1-minute average, before and after), its core count and the thread
 settings are printed with the tables. Figures are medians over repeats.
@@ -245,9 +245,9 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
     """Part 4: where one step of ``gym.make("HeaveCrane-ScenarioC-v0", model=model)`` (zero
     actions) goes: the physics kernel alone (``kernel.advance`` on the env's own arrays), the
     fused compiled call around it (action, post-step bookkeeping, reward, cost, dispatch), the
-    info dict, the rest of the env's ``step`` (observation copy, scalars) and Gymnasium's
-    default wrappers; each timed in its own loop (process CPU time), rounds alternated,
-    medians."""
+    step's return (observation copy, scalars, the info dict), the rest of the env's ``step``
+    and Gymnasium's default wrappers; each timed in its own loop (process CPU time), rounds
+    alternated, medians."""
     from heave_gym.sim import kernel
 
     env = gym.make("HeaveCrane-ScenarioC-v0", model=model)
@@ -278,9 +278,9 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
     parts = {
         "gym.make(...).step": loop(lambda: env.step(action)),
         "HeaveCraneEnv.step (unwrapped)": loop(lambda: base.step(action)),
+        "CraneTask.single_step": loop(lambda: task.single_step(action)),
         "CraneTask.advance (fused call)": loop(lambda: task.advance(action)),
         "kernel.advance alone": loop(physics),
-        "info dict (CraneTask.step_info)": loop(lambda: task.step_info(0)),
     }
     for run in parts.values():  # compile, warm caches
         run()
@@ -293,12 +293,13 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
     rows = (
         ("physics kernel", us["kernel.advance alone"]),
         ("fused call around it", us["CraneTask.advance (fused call)"] - us["kernel.advance alone"]),
-        ("info dict", us["info dict (CraneTask.step_info)"]),
+        (
+            "observation copy, scalars, info dict",
+            us["CraneTask.single_step"] - us["CraneTask.advance (fused call)"],
+        ),
         (
             "rest of HeaveCraneEnv.step",
-            us["HeaveCraneEnv.step (unwrapped)"]
-            - us["CraneTask.advance (fused call)"]
-            - us["info dict (CraneTask.step_info)"],
+            us["HeaveCraneEnv.step (unwrapped)"] - us["CraneTask.single_step"],
         ),
         ("Gymnasium's wrappers", us["gym.make(...).step"] - us["HeaveCraneEnv.step (unwrapped)"]),
     )

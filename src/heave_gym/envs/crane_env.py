@@ -81,19 +81,10 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         return self.task.observation[0].copy(), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        task = self.task
-        task.advance(action)
-        info = task.step_info(0)
+        result = self.task.single_step(action)
         if self.render_mode == "human":
             self.render()
-        # a copy: the task overwrites its observation row at the next step
-        return (
-            task.observation[0].copy(),
-            float(task.reward[0]),
-            bool(task.terminated[0]),
-            bool(task.truncated[0]),
-            info,
-        )
+        return result
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

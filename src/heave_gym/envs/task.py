@@ -267,6 +267,9 @@ class CraneTask:
         self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
         self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
+        # row 0's observation and info values, for single_step (views, so rebuilt with
+        # the step arrays: a copy of the task must view its own arrays)
+        self._first_row: tuple[np.ndarray, np.ndarray] | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle and deepcopy without the fused step's structure: it points at this task's
@@ -274,6 +277,7 @@ class CraneTask:
         state = self.__dict__.copy()
         state["_step_arrays"] = None
         state["_step_entries"] = {}
+        state["_first_row"] = None
         return state
 
     # --- reset ----------------------------------------------------------------------------
@@ -409,6 +413,7 @@ class CraneTask:
             self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
             self._step_entries = {}
+            self._first_row = (self.observation[0], self._info[0])
         if use_threads(self.n):  # the threaded drivers, which a compiled call cannot run
             self._write_command(action)
             self.batch.advance_kernel(self.kernel_mode)
@@ -614,21 +619,26 @@ class CraneTask:
             clipped, energy = np.zeros(1, dtype=bool), np.zeros(1)
         else:
             clipped, energy = result["action_clipped"][one], result["supply_energy"][one]
-        info = self._info_from(self._info_values(one, clipped, energy)[0])
+        values = self._info_values(one, clipped, energy)[0]
+        info = _info_dict(values.tolist(), values)
         if result is None and self.randomization is not None:
             info["randomized"] = dict(self.drawn[row])
         return info
 
-    def step_info(self, row: int) -> dict[str, Any]:
-        """:meth:`row_info` of ``row`` after :meth:`advance`, from the row of info values the
-        fused step wrote (``_compiled.info_rows``)."""
-        return self._info_from(self._info[row].copy())
-
-    @staticmethod
-    def _info_from(values: np.ndarray) -> dict[str, Any]:
-        """The info dict of a row of info values (a copy the caller does not change: the
-        truth arrays are views of it): :data:`_info_dict`."""
-        return _info_dict(values.tolist(), values)
+    def single_step(self, action: object) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The single env's step of row 0: :meth:`advance`, then a copy of the observation,
+        the reward, terminated, truncated and the info dict (:meth:`row_info`'s, from the row
+        of info values the fused step wrote, ``_compiled.info_rows``)."""
+        self.advance(action)
+        observation, info = self._first_row  # views, taken at the first step after a reset
+        values = info.copy()  # the info's arrays are views of it
+        return (
+            observation.copy(),
+            float(self.reward[0]),
+            bool(self.terminated[0]),
+            bool(self.truncated[0]),
+            _info_dict(values.tolist(), values),
+        )
 
     def step_infos(self) -> list[dict[str, Any]]:
         """:meth:`step_info` of every row after :meth:`advance` (the SB3 adapter's list of
