@@ -399,10 +399,13 @@ def test_two_jobs_with_a_model_path_finish(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_prints_one_line(tmp_path: Path) -> None:
+    """SIGINT after the first cell is written: 80 cells keep the run going until the signal
+    arrives (with a few, the run could end first and return 0)."""
     out = tmp_path / "out"
+    seeds = [str(seed) for seed in range(1, 41)]
     process = subprocess.Popen(
         [sys.executable, "-m", "heave_gym.benchmark", "--out", str(out), "--scenarios", "A",
-         "--policies", *POLICIES, "--seeds", "1", "2", "3", "--jobs", "2"],
+         "--policies", *POLICIES, "--seeds", *seeds, "--jobs", "2"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     _wait_for_a_cell(process, out)
