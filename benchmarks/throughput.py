@@ -8,7 +8,8 @@ control step and the real-time factor.
 
 Part 2, single environments side by side through ``gym.make`` (all of Gymnasium's default
 wrappers), zero actions, in one run and alternated round by round so that the machine's load
-affects them alike: ``HeaveCrane-ScenarioC-v0`` on both model tiers, ``CartPole-v1`` (the
+affects them alike: ``HeaveCrane-ScenarioC-v0`` on both model tiers,
+``HeaveCrane-SeaState-v0`` (a heave of 64 wave components) on the full model, ``CartPole-v1`` (the
 pure-Python floor) and MuJoCo's ``InvertedDoublePendulum-v5`` (from the optional ``bench``
 extra, ``pip install -e ".[bench]"``; skipped with a note when MuJoCo is missing): µs per step
 and simulated time per wall time (each env's own step length).
@@ -94,6 +95,8 @@ def time_steps(
 SINGLE_ENVS = (
     ("HeaveCrane-ScenarioC-v0", {"model": "hydraulic"}, "heave_gym C, hydraulic"),
     ("HeaveCrane-ScenarioC-v0", {"model": "kinematic"}, "heave_gym C, kinematic"),
+    # 64 wave components: the base motion's share of a step
+    ("HeaveCrane-SeaState-v0", {"model": "hydraulic"}, "heave_gym SeaState, hydraulic"),
     ("CartPole-v1", {}, "CartPole-v1"),
     ("InvertedDoublePendulum-v5", {}, "MuJoCo InvertedDoublePendulum-v5"),
 )

@@ -214,7 +214,7 @@ def test_stage_angles_are_sin_and_cos_to_rounding() -> None:
 
 def test_a_scratch_of_the_wrong_size_is_refused() -> None:
     """``_advance_row`` carves its work arrays out of one scratch array; one that is not
-    ``scratch_size(n_sub)`` floats (the layout and the size disagreeing) raises instead of
+    ``scratch_size(n_sub, K)`` floats (the layout and the size disagreeing) raises instead of
     truncating a work array or writing past the end."""
     from heave_gym.sim.simulator import CraneBatch
 
@@ -226,9 +226,10 @@ def test_a_scratch_of_the_wrong_size_is_refused() -> None:
             b.command[row], kernel.MODE_VALVE, b.tier, b.time[row], b.dt, b.n_sub, b.diag[row],
             b.sense[row], b.noise_keys[row], False)  # fmt: skip
     before = b.state[row].copy()
-    for size in (kernel.scratch_size(b.n_sub) - 1, kernel.scratch_size(b.n_sub) + 1):
-        with pytest.raises(ValueError, match=r"scratch_size\(n_sub\)"):
-            kernel._advance_row(*args, np.empty(size))
+    size = kernel.scratch_size(b.n_sub, b.heave_amp.shape[1])
+    for wrong in (size - 1, size + 1):
+        with pytest.raises(ValueError, match=r"scratch_size\(n_sub, K\)"):
+            kernel._advance_row(*args, np.empty(wrong))
     np.testing.assert_array_equal(b.state[row], before)  # refused before any sub-step
-    kernel._advance_row(*args, np.empty(kernel.scratch_size(b.n_sub)))
+    kernel._advance_row(*args, np.empty(size))
     assert np.all(np.isfinite(b.state[row]))

@@ -491,44 +491,63 @@ def _base_motion(
     t0: float,
     half: float,
     out: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """The base motion (row m of ``out``: ẍ_O, z̈_O, θ, θ̇, θ̈, docs/model.md §4.4) at
     t0 + m·half for m = 0..len(out)−1, by rotating each component's phasor instead of calling
     sin at every sub-step. Heave z = Σ amp sin(ω t + phase); surge and pitch share the
     frequencies ω: ``surge_pitch`` rows are the surge amplitudes (m) and phases (rad), then the
-    pitch amplitudes (rad) and phases (rad)."""
-    for m in range(out.shape[0]):
-        for c in range(N_BASE):
-            out[m, c] = 0.0
-    for k in range(amp.shape[0]):
+    pitch amplitudes (rad) and phases (rad). ``work`` holds 5 floats per component.
+
+    The heave's phasors turn all components at once per row (a loop the compiler vectorises;
+    a sea state has 64 components), summed in component order as one component at a time
+    would be."""
+    n = amp.shape[0]
+    s = work[0:n]  # sin and cos of each component's phase at the current row
+    c = work[n : 2 * n]
+    sd = work[2 * n : 3 * n]  # and of the phase's turn over half a sub-step
+    cd = work[3 * n : 4 * n]
+    coef = work[4 * n : 5 * n]  # −a ω²: z̈ = Σ coef sin(ω t + φ)
+    for k in range(n):
         w = omega[k]
-        sd = math.sin(w * half)
-        cd = math.cos(w * half)
-        a = amp[k]
-        if a != 0.0:
-            s = math.sin(w * t0 + phase[k])
-            c = math.cos(w * t0 + phase[k])
-            coef = -a * w * w
-            for m in range(out.shape[0]):
-                out[m, BASE_HEAVE_ACC] += coef * s
-                s, c = s * cd + c * sd, c * cd - s * sd
+        sd[k] = math.sin(w * half)
+        cd[k] = math.cos(w * half)
+        s[k] = math.sin(w * t0 + phase[k])
+        c[k] = math.cos(w * t0 + phase[k])
+        coef[k] = -amp[k] * w * w
+    for m in range(out.shape[0]):
+        heave_acc = 0.0
+        for k in range(n):
+            sk = s[k]
+            ck = c[k]
+            heave_acc += coef[k] * sk
+            s[k] = sk * cd[k] + ck * sd[k]
+            c[k] = ck * cd[k] - sk * sd[k]
+        out[m, BASE_HEAVE_ACC] = heave_acc
+        for col in range(N_BASE):
+            if col != BASE_HEAVE_ACC:
+                out[m, col] = 0.0
+    for k in range(n):
+        w = omega[k]
+        sd_k = sd[k]
+        cd_k = cd[k]
         a = surge_pitch[0, k]
         if a != 0.0:
-            s = math.sin(w * t0 + surge_pitch[1, k])
-            c = math.cos(w * t0 + surge_pitch[1, k])
-            coef = -a * w * w
+            sin_k = math.sin(w * t0 + surge_pitch[1, k])
+            cos_k = math.cos(w * t0 + surge_pitch[1, k])
+            surge_coef = -a * w * w
             for m in range(out.shape[0]):
-                out[m, BASE_SURGE_ACC] += coef * s
-                s, c = s * cd + c * sd, c * cd - s * sd
+                out[m, BASE_SURGE_ACC] += surge_coef * sin_k
+                sin_k, cos_k = sin_k * cd_k + cos_k * sd_k, cos_k * cd_k - sin_k * sd_k
         a = surge_pitch[2, k]
         if a != 0.0:
-            s = math.sin(w * t0 + surge_pitch[3, k])
-            c = math.cos(w * t0 + surge_pitch[3, k])
+            sin_k = math.sin(w * t0 + surge_pitch[3, k])
+            cos_k = math.cos(w * t0 + surge_pitch[3, k])
             for m in range(out.shape[0]):
-                out[m, BASE_PITCH] += a * s
-                out[m, BASE_PITCH_RATE] += a * w * c
-                out[m, BASE_PITCH_ACC] -= a * w * w * s
-                s, c = s * cd + c * sd, c * cd - s * sd
+                out[m, BASE_PITCH] += a * sin_k
+                out[m, BASE_PITCH_RATE] += a * w * cos_k
+                out[m, BASE_PITCH_ACC] -= a * w * w * sin_k
+                sin_k, cos_k = sin_k * cd_k + cos_k * sd_k, cos_k * cd_k - sin_k * sd_k
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
@@ -675,9 +694,11 @@ def _bristle_stage(
 
 
 @njit(cache=True, inline="always")
-def scratch_size(n_sub: int) -> int:
-    """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps."""
-    return 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9 + 2 * N_TRIG
+def scratch_size(n_sub: int, n_components: int) -> int:
+    """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
+    for a base motion of ``n_components`` frequencies."""
+    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9
+    return base + 2 * N_TRIG + 5 * n_components
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
@@ -737,15 +758,18 @@ def _advance_row(
     at += 9
     trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
     trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
-    if at + 2 * N_TRIG != scratch.shape[0]:  # the layout above and scratch_size must agree
-        raise ValueError("_advance_row: scratch must hold scratch_size(n_sub) floats")
+    at += 2 * N_TRIG
+    motion_work = scratch[at : at + 5 * heave_amp.shape[0]]  # _base_motion's
+    at += 5 * heave_amp.shape[0]
+    if at != scratch.shape[0]:  # the layout above and scratch_size must agree
+        raise ValueError("_advance_row: scratch must hold scratch_size(n_sub, K) floats")
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
     lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
     for c in range(diag.shape[0]):
         diag[c] = 0.0
-    _base_motion(heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion)
+    _base_motion(heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion, motion_work)
     n_contact = 0
     n_relief = 0
     n_saturated = 0
@@ -911,7 +935,8 @@ def advance(
     keys: np.ndarray,
     noise_on: bool,
 ) -> None:
-    scratch = np.empty(scratch_size(n_sub))  # one for all rows, which run one after another
+    # one for all rows, which run one after another
+    scratch = np.empty(scratch_size(n_sub, heave_amp.shape[1]))
     for i in range(state.shape[0]):
         _advance_row(
             state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
@@ -944,7 +969,7 @@ def advance_parallel(
 ) -> None:
     # Rows are independent: threads agree with the serial driver to round-off (each driver is
     # compiled on its own, and fast-math contraction may round a last bit differently).
-    size = scratch_size(n_sub)
+    size = scratch_size(n_sub, heave_amp.shape[1])
     for i in prange(state.shape[0]):
         _advance_row(
             state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
