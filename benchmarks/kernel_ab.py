@@ -6,6 +6,7 @@ checked against the code it replaces:
 
     python benchmarks/kernel_ab.py same OLD_TREE NEW_TREE     # trajectories agree?
     python benchmarks/kernel_ab.py speed OLD_TREE NEW_TREE    # µs per 20 ms control step
+    python benchmarks/kernel_ab.py envs OLD_TREE NEW_TREE     # µs per env step (gym.make)
 
 ``same`` runs every tier × command mode × (drive sensing on/off) × (LuGre/tanh friction) for
 2 s (100 control steps at 1 kHz) from a fixed seed, with the drive's pressure noise on, and
@@ -17,6 +18,12 @@ tier × mode cases of ``benchmarks/throughput.py``, alternating the trees' proce
 round so that the machine's load affects them alike; minima and medians over the rounds.
 Each sample is the fastest of 5 repeats of ``--steps`` steps in one process, with the rig's
 defaults (sensing on, LuGre friction, no pressure noise).
+
+``envs`` times whole env steps through ``gym.make`` (scenario C on both tiers, SeaState's 64
+wave components, CartPole-v1 as the pure-Python floor), zero actions, one process per tree and
+round, the trees' order alternated round by round; each sample is the fastest of 5 repeats of
+``--steps`` steps (the timing loop of ``benchmarks/throughput.py``), so a process slowed by
+the shared machine's other jobs shows as an outlier, not as a shift of the median.
 """
 
 from __future__ import annotations
@@ -123,6 +130,30 @@ def _child_speed(tier: str, mode: str, steps: int) -> None:
     print(json.dumps(best * 1e6))
 
 
+ENV_CASES = (
+    ("HeaveCrane-ScenarioC-v0", {"model": "hydraulic"}, "C, hydraulic"),
+    ("HeaveCrane-ScenarioC-v0", {"model": "kinematic"}, "C, kinematic"),
+    ("HeaveCrane-SeaState-v0", {"model": "hydraulic"}, "SeaState, hydraulic"),
+    ("CartPole-v1", {}, "CartPole-v1"),
+)
+
+
+def _child_envs(steps: int) -> None:
+    """Print the fastest of 5 repeats of ``steps`` zero-action steps of each of
+    :data:`ENV_CASES` through ``gym.make`` (µs per step), timed as benchmarks/throughput.py
+    times its single envs."""
+    import gymnasium as gym
+
+    import heave_gym  # noqa: F401  (registers the environments)
+    from throughput import _timer  # benchmarks/throughput.py, beside this script
+
+    out = {}
+    for env_id, kwargs, label in ENV_CASES:
+        run = _timer(gym.make(env_id, **kwargs), steps)
+        out[label] = min(run() for _ in range(5)) * 1e6
+    print(json.dumps(out))
+
+
 def _run(tree: str, *args: str) -> str:
     env = dict(os.environ)
     root = Path(tree).resolve()
@@ -173,21 +204,41 @@ def speed(trees: list[str], rounds: int, steps: int) -> None:
         print(row)
 
 
+def envs(trees: list[str], rounds: int, steps: int) -> None:
+    samples: dict[tuple[str, str], list[float]] = {}
+    for k in range(rounds):
+        for tree in trees if k % 2 == 0 else trees[::-1]:
+            for label, value in json.loads(_run(tree, "envs", str(steps))).items():
+                samples.setdefault((tree, label), []).append(value)
+    print(f"µs per step through gym.make, zero actions; each round's value the fastest of 5 "
+          f"repeats of {steps} steps; trees alternated over {rounds} rounds")  # fmt: skip
+    for _, _, label in ENV_CASES:
+        print(f"{label}:")
+        for tree in trees:
+            s = samples[(tree, label)]
+            values = ", ".join(f"{v:.2f}" for v in s)
+            print(f"  {Path(tree).name:<12} median {statistics.median(s):6.2f}  ({values})")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "_child":
         if sys.argv[2] == "same":
             _child_same(sys.argv[3])
+        elif sys.argv[2] == "envs":
+            _child_envs(int(sys.argv[3]))
         else:
             _child_speed(sys.argv[3], sys.argv[4], int(sys.argv[5]))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("same", "speed"))
+    parser.add_argument("what", choices=("same", "speed", "envs"))
     parser.add_argument("trees", nargs="+", help="checkout roots; the first is the reference")
     parser.add_argument("--rounds", type=int, default=10, help="speed: rounds (default 10)")
     parser.add_argument("--steps", type=int, default=2000, help="speed: steps per repeat")
     args = parser.parse_args()
     if args.what == "same":
         compare(args.trees)
+    elif args.what == "envs":
+        envs(args.trees, args.rounds, args.steps)
     else:
         speed(args.trees, args.rounds, args.steps)
 
