@@ -262,14 +262,19 @@ def test_every_corner_of_the_randomisation_ranges_is_accepted(tier: str) -> None
     ]
     assert len(varied) <= 10  # at most 2^10 corners per tier (measured 3.6 s, hydraulic)
     payload_masses = set()
-    for corner in range(2 ** len(varied)):
-        generator = CornerGenerator(corner, varied)
-        rig, drawn = randomization.draw(generator)  # type: ignore[arg-type]
-        assert generator.draws == n_ranges  # every range was drawn, at one of its ends
-        payload_masses.add(drawn["pendulum.mass"])
-        task.batch.set_params(0, rig)  # screens the drawn rig as an episode's reset does
-        screen_rig(task.batch.plant[0], tier, 1000.0)
-        task.batch.reset_row(0, (*task.start_joints, 0.0))
+    with warnings.catch_warnings():
+        # at the production rate, at rest and on the end stops alike: no warning (at 600 Hz
+        # the corners reach 0.91 of RK4's limit, at rest with the telescope retracted and on
+        # the upper stops)
+        warnings.simplefilter("error", StiffnessWarning)
+        for corner in range(2 ** len(varied)):
+            generator = CornerGenerator(corner, varied)
+            rig, drawn = randomization.draw(generator)  # type: ignore[arg-type]
+            assert generator.draws == n_ranges  # every range was drawn, at one of its ends
+            payload_masses.add(drawn["pendulum.mass"])
+            task.batch.set_params(0, rig)  # screens the drawn rig as an episode's reset does
+            screen_rig(task.batch.plant[0], tier, PHYSICS_RATE[tier])  # every screened state
+            task.batch.reset_row(0, (*task.start_joints, 0.0))
     assert payload_masses == set(DEFAULT_RANDOMIZATION["pendulum.mass"])
 
 
