@@ -641,8 +641,8 @@ class CraneTask:
         )
 
     def step_infos(self) -> list[dict[str, Any]]:
-        """:meth:`step_info` of every row after :meth:`advance` (the SB3 adapter's list of
-        infos), with one copy and one ``tolist`` for all rows."""
+        """The info dict of every row after :meth:`advance` (the SB3 adapter's list of infos),
+        as :meth:`single_step` builds row 0's, with one copy and one ``tolist`` for all rows."""
         rows = self._info.copy()  # the infos' arrays are views of it
         return [_info_dict(values, row) for values, row in zip(rows.tolist(), rows, strict=True)]
 

@@ -500,8 +500,8 @@ def _base_motion(
     pitch amplitudes (rad) and phases (rad). ``work`` holds 5 floats per component.
 
     The heave's phasors turn all components at once per row (a loop the compiler vectorises;
-    a sea state has 64 components), summed in component order as one component at a time
-    would be."""
+    a sea state has 64 components), so its sum may round differently from one component at a
+    time (1e-16 relative)."""
     n = amp.shape[0]
     s = work[0:n]  # sin and cos of each component's phase at the current row
     c = work[n : 2 * n]

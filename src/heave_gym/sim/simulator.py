@@ -363,10 +363,10 @@ class CraneBatch:
 
     Every distinct rig is screened on construction (:func:`screen_rig` at the states of
     :func:`screen_states`: at rest, and with a warning only, pressed into both sets of end
-    stops) and again at each
-    :meth:`reset_row` at rest at its initial joint positions, so that a rig drawn per episode
-    (domain randomisation writes :attr:`plant` before the reset) is screened too. The screen
-    is cached per rig; a rig not seen before costs one Jacobian per state (≈ 0.3 ms).
+    stops) and again at each :meth:`reset_row` at rest at its initial joint positions, so
+    that a rig drawn per episode (domain randomisation writes :attr:`plant` before the reset)
+    is screened too. The screen is cached per rig; a rig not seen before costs one Jacobian
+    per state (≈ 0.3 ms).
     :meth:`step` raises :class:`PhysicalBoundsError` when a joint rate leaves
     :func:`joint_rate_bounds`.
 
