@@ -4,6 +4,11 @@
 recorded by the kernel before the moving, rotating base (docs/model.md §4.4): pure heave, the
 paper's g + z̈, must reproduce it. Regenerate the file only from a kernel known to be right:
 ``python tests/_pure_heave_run.py tests/data/pure_heave_main.npz``.
+
+Regenerated once since, when the spools' RK4 step gave way to their exact transition
+(docs/model.md §6), a change of the integration scheme and not of the base motion: against the
+former recording the joints moved by ≤ 8·10⁻⁹ and the spools by ≤ 4·10⁻⁷ of their largest
+magnitude, their rates by ≤ 2.4·10⁻⁴ (RK4's own error on the 40 Hz spool at this 1 kHz rate).
 """
 
 from __future__ import annotations

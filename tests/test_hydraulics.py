@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 from scipy.optimize import brentq, fsolve
 
 from heave_gym.model.hydraulics import (
@@ -22,6 +23,7 @@ from heave_gym.model.hydraulics import (
     joint_stop_force,
     orifice,
     quasi_static_actuator,
+    spool_transition,
     valve_flows,
 )
 from heave_gym.model.layout import (
@@ -45,10 +47,15 @@ from heave_gym.model.layout import (
     P_QHI,
     P_QLO,
     P_SW_LEAKAGE,
+    P_WV,
+    P_ZV,
+    S_U,
+    S_UD,
     cylinder_index,
     pack_params,
 )
 from heave_gym.params import load_rig
+from heave_gym.sim.simulator import CraneBatch
 
 # The steady-state valve tests use the tanh friction law (friction.model: tanh), whose force is
 # a function of velocity alone; the LuGre law is held by tests/test_friction.py.
@@ -72,6 +79,47 @@ def valve_gain(p: np.ndarray, joint: int) -> float:
 def friction(p: np.ndarray, joint: int, v: float) -> float:
     """The model's friction force (N) at piston velocity v: tanh-smoothed Coulomb + viscous."""
     return cyl(p, joint, C_FC) * math.tanh(v / p[P_FRIC_V]) + cyl(p, joint, C_FV) * v
+
+
+# --- spool ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.7, 1.0, 1.6])
+@pytest.mark.parametrize("tau", [1e-4, 2.5e-3, 0.02])
+def test_spool_transition_is_the_matrix_exponential(zeta: float, tau: float) -> None:
+    """Φ(τ) of the spool law (docs/model.md §3.3) under- (ζ < 1), critically and overdamped is
+    exp(A τ) of A = [[0, 1], [−ω², −2ζω]] (scipy's Padé approximant)."""
+    omega = 2.0 * math.pi * 40.0
+    expected = expm(np.array([[0.0, 1.0], [-omega * omega, -2.0 * zeta * omega]]) * tau)
+    phi = np.array(spool_transition(omega, zeta, tau)).reshape(2, 2)
+    np.testing.assert_allclose(phi, expected, rtol=1e-10, atol=1e-13 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize(("tier", "rate"), [("hydraulic", 600.0), ("kinematic", 100.0)])
+def test_kernel_spools_follow_their_exact_step_response(tier: str, rate: float) -> None:
+    """A held valve command: after one 20 ms control period the kernel's spools sit on the
+    second-order step response u_cmd + Φ(T) (u₀ − u_cmd, u̇₀) to rounding, at a rate where RK4
+    would be off by percent (h|λ| = 2.5 at 100 Hz), with the command path's null region and
+    latency switched off so the spools see the command itself."""
+    null = {"hysteresis": 0.0, "threshold": 0.0, "bias": 0.0}
+    rig = load_rig(
+        {
+            "sensors": {"valve_command_latency": 0.0},
+            "cylinders": {name: {"null_region": null} for name in ("boom", "knuckle", "telescope")},
+        }
+    )
+    batch = CraneBatch(rig, tier=tier, control_period=0.02, physics_rate=rate)
+    batch.reset_row(0, (0.8, 1.0, 0.2, 0.0))
+    command = np.array([0.3, -0.2, 0.1])
+    u0, ud0 = batch.state[0, S_U : S_U + 3].copy(), batch.state[0, S_UD : S_UD + 3].copy()
+    batch.step(command[None, :], "valve")
+    p = pack_params(rig)
+    phi = np.array(spool_transition(p[P_WV], p[P_ZV], 0.02)).reshape(2, 2)
+    expected_u = command + phi[0, 0] * (u0 - command) + phi[0, 1] * ud0
+    expected_ud = phi[1, 0] * (u0 - command) + phi[1, 1] * ud0
+    x = batch.state[0]
+    np.testing.assert_allclose(x[S_U : S_U + 3], expected_u, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x[S_UD : S_UD + 3], expected_ud, rtol=1e-9, atol=1e-9)
 
 
 # --- orifice ---------------------------------------------------------------------------------

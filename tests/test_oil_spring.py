@@ -143,7 +143,8 @@ def test_seal_friction_makes_the_damping_amplitude_dependent() -> None:
 
 def rise_time(rig: RigParams, tier: str, joint: int, step: float) -> float:
     """Time (s) for q̇_joint to reach 63 % of its final value after the valve command steps by
-    ``step`` from holding at the nominal pose (the final value: the mean over 0.4–0.6 s)."""
+    ``step`` from holding at the nominal pose (the final value: the mean over 0.4–0.6 s),
+    sampled at every physics step (the rate at 0 is the holding one, zero)."""
     q = inverse_kinematics_with_margin(rig, POSE)
     dt = 1.0 / PHYSICS_RATE[tier]  # s: one physics step per sample
     batch = CraneBatch(rig, tier=tier, control_period=dt)
@@ -159,7 +160,10 @@ def rise_time(rig: RigParams, tier: str, joint: int, step: float) -> float:
         batch.step(command[None, :])
         rates[k] = batch.state[0, S_QD + joint]
     final = rates[round(0.4 / dt) :].mean()
-    return (int(np.argmax(rates >= 0.632 * final)) + 1) * dt
+    # the crossing interpolated between the samples (the kinematic tier's are 10 ms apart)
+    k = int(np.argmax(rates >= 0.632 * final))
+    before = rates[k - 1] if k > 0 else 0.0
+    return (k + (0.632 * final - before) / (rates[k] - before)) * dt
 
 
 @pytest.mark.parametrize("step", [0.02, 0.05])

@@ -52,7 +52,7 @@ from heave_gym.sim.stiffness import fastest_modes
 # 1.3e-5 / 3.6e-9°, 0.018 / 0.00002 % (at 100 Hz 0.26 mm, past the bound).
 PHYSICS_RATES = {
     "hydraulic": (500.0, PHYSICS_RATE["hydraulic"], 1000.0, 2000.0),
-    "kinematic": (PHYSICS_RATE["kinematic"], 1000.0),
+    "kinematic": (PHYSICS_RATE["kinematic"], 200.0, 1000.0),
 }
 
 TOOL_POINT_TOL = 1e-4  # m
@@ -134,15 +134,18 @@ def test_kernel_matches_radau_10s(tier: str, case: str, rate: float) -> None:
 
 
 def _stiffest_draw(tier: str) -> RigParams:
-    """Of 200 seeded draws of the default randomisation ranges, the rig whose fastest mode at
-    rest mid-range comes nearest RK4's limit at the tier's physics rate (h|λ| / limit 0.67
-    hydraulic, 0.58 kinematic, ``benchmarks/stiffness.py``), with the experiment's valve
-    delay."""
+    """Of 200 seeded draws of the default randomisation ranges, the hydraulic tier's rig whose
+    fastest mode at rest mid-range comes nearest RK4's limit at the physics rate (h|λ| / limit
+    0.67, ``benchmarks/stiffness.py``); the kinematic tier's rig with the fastest spools (its
+    fastest RK4 mode, the velocity lag, is the same in every draw, and the spools are the
+    fastest input it integrates); with the experiment's valve delay."""
     ranges = Randomization(RandomizationRanges(DEFAULT_RANDOMIZATION), RIG)
     rng = np.random.default_rng(0)
     rate, tier_id = PHYSICS_RATE[tier], TIERS_BY_NAME[tier]
 
     def margin(rig: RigParams) -> float:
+        if tier == "kinematic":
+            return rig.valve.natural_frequency
         p = pack_params(rig)
         rest = screen_states(p, tier_id)["at rest mid-range"]
         mode = fastest_modes(p, rest, tier_id, 1.0 / rate)[0]

@@ -184,6 +184,32 @@ def valve_command(
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
+def spool_transition(omega: float, zeta: float, tau: float) -> tuple[float, float, float, float]:
+    """The exact transition Φ(τ) = exp(A τ) of the spool law ü = ω² (u_cmd − u) − 2 ζ ω u̇
+    (docs/model.md §3.3) over ``tau`` s for a held command: (u − u_cmd, u̇) at τ is Φ times
+    (u − u_cmd, u̇) at 0. ``omega`` ω (rad/s), ``zeta`` ζ (−), any ζ > 0. Returns Φ11 (−),
+    Φ12 (s), Φ21 (1/s) and Φ22 (−).
+
+    With a = ζω and b² = ω² (1 − ζ²), exp(A τ) = e^{−aτ} (C I + S (A + a I)), C = cos bτ and
+    S = sin(bτ)/b (cosh and sinh/|b| when overdamped, 1 and τ when critically damped)."""
+    a = zeta * omega
+    b2 = omega * omega * (1.0 - zeta * zeta)
+    if b2 > 0.0:
+        b = math.sqrt(b2)
+        c = math.cos(b * tau)
+        s = math.sin(b * tau) / b
+    elif b2 < 0.0:
+        b = math.sqrt(-b2)
+        c = math.cosh(b * tau)
+        s = math.sinh(b * tau) / b
+    else:
+        c = 1.0
+        s = tau
+    decay = math.exp(-a * tau)
+    return decay * (c + a * s), decay * s, -decay * omega * omega * s, decay * (c - a * s)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def stribeck_curve(p: np.ndarray, joint: int, v: float) -> float:
     """g(v) = F_C + (F_S − F_C) exp(−|v/v_s|^δ) (N): the sliding friction magnitude of the
     LuGre law at steady piston velocity ``v`` (m/s) without its viscous part (docs/model.md §3.5).

@@ -52,6 +52,7 @@ from heave_gym.model.hydraulics import (
     lugre_force,
     pressure_force,
     quasi_static_actuator,
+    spool_transition,
     steady_friction,
     valve_command,
     valve_flows,
@@ -693,11 +694,34 @@ def _bristle_stage(
         xs[S_Z + j] = bristle_update(x[S_Z + j], tau * k[S_Z + j], relax[j] * tau, decay[j])
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _spool_solution(
+    x: np.ndarray, cmd: np.ndarray, phi: tuple[float, float, float, float], out: np.ndarray
+) -> None:
+    """The spools' exact positions then rates (6, into ``out``) after the transition ``phi``
+    (:func:`~heave_gym.model.hydraulics.spool_transition`) from the state ``x`` under the
+    held commands ``cmd``."""
+    f11, f12, f21, f22 = phi
+    for j in range(3):
+        e = x[S_U + j] - cmd[j]
+        v = x[S_UD + j]
+        out[j] = cmd[j] + f11 * e + f12 * v
+        out[3 + j] = f21 * e + f22 * v
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
+    """Write the spools' positions then rates ``spools`` (6) into the state ``x``."""
+    for j in range(3):
+        x[S_U + j] = spools[j]
+        x[S_UD + j] = spools[3 + j]
+
+
 @njit(cache=True, inline="always")
 def scratch_size(n_sub: int, n_components: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
     for a base motion of ``n_components`` frequencies."""
-    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9
+    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9 + 12
     return base + 2 * N_TRIG + 5 * n_components
 
 
@@ -756,6 +780,9 @@ def _advance_row(
     decay_half = scratch[at + 3 : at + 6]  # their e^{−a h/2}
     decay_full = scratch[at + 6 : at + 9]  # and e^{−a h}
     at += 9
+    spool_mid = scratch[at : at + 6]  # the spools' exact u then u̇ at the sub-step's middle
+    spool_end = scratch[at + 6 : at + 12]  # and at its end
+    at += 12
     trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
     trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
     at += 2 * N_TRIG
@@ -767,6 +794,10 @@ def _advance_row(
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
     lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
+    # the spools' law is linear with the command held over a sub-step: their exact transitions
+    # over h/2 and h (docs/model.md §6) replace RK4's, which would bind the rate at 40 Hz
+    mid = spool_transition(p[P_WV], p[P_ZV], half)
+    end = spool_transition(p[P_WV], p[P_ZV], dt)
     for c in range(diag.shape[0]):
         diag[c] = 0.0
     _base_motion(heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion, motion_work)
@@ -784,6 +815,8 @@ def _advance_row(
         ):  # fmt: skip
             n_saturated += 1
         _apply_valve_memory(p, x, cmd)
+        _spool_solution(x, cmd, mid, spool_mid)
+        _spool_solution(x, cmd, end, spool_end)
         for c in range(N_BASE):  # the base motion at the sub-step's start, middle and end
             z0[c] = motion[2 * sub, c]
             zm[c] = motion[2 * sub + 1, c]
@@ -793,6 +826,7 @@ def _advance_row(
             e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k1[c]
+            _set_spools(xs, spool_mid)
             if lugre:
                 # one relaxation rate per sub-step, from its start (set by the first stage)
                 for j in range(3):
@@ -803,12 +837,14 @@ def _advance_row(
             e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k2[c]
+            _set_spools(xs, spool_mid)
             if lugre:
                 _bristle_stage(x, k2, half, relax, decay_half, xs)
             _stage_angles(x, trig0, xs, trig)
             e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + dt * k3[c]
+            _set_spools(xs, spool_end)
             if lugre:
                 _bristle_stage(x, k3, dt, relax, decay_full, xs)
             _stage_angles(x, trig0, xs, trig)
@@ -817,18 +853,22 @@ def _advance_row(
             e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power, trig0)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k1[c]
+            _set_spools(xs, spool_mid)
             _stage_angles(x, trig0, xs, trig)
             e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux, math.nan, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k2[c]
+            _set_spools(xs, spool_mid)
             _stage_angles(x, trig0, xs, trig)
             e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux, math.nan, trig)
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + dt * k3[c]
+            _set_spools(xs, spool_end)
             _stage_angles(x, trig0, xs, trig)
             e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux, math.nan, trig)
         for c in range(N_INTEGRATED):
             x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+        _set_spools(x, spool_end)
         energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
         if lugre:
             # the bristle columns integrated the piston displacement Δx: advance z exactly,

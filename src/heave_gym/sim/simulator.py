@@ -84,7 +84,7 @@ STOP_STATES = ("on the lower end stops", "on the upper end stops")
 RETRACTED_STATE = "at rest, telescope retracted"
 JOINT_RATE_NAMES = ("q1 rate (boom, rad/s)", "q2 rate (knuckle, rad/s)", "q3 rate (telescope, m/s)")
 TIERS = {"hydraulic": kernel.TIER_HYDRAULIC, "kinematic": kernel.TIER_KINEMATIC}
-PHYSICS_RATE = {"hydraulic": 600.0, "kinematic": 200.0}
+PHYSICS_RATE = {"hydraulic": 600.0, "kinematic": 100.0}
 """Each tier's default RK4 sub-step rate (Hz): the lowest multiple of the 50 Hz control rate that
 keeps every mode of the randomisation ranges inside RK4's stability region with a margin, and
 the Radau comparison's errors a decade below its bounds (docs/model.md §6,

@@ -52,6 +52,8 @@ from heave_gym.model.layout import (
     P_M3,
     P_MC,
     P_WV,
+    S_U,
+    S_UD,
     cylinder_index,
     lugre_index,
     pack_params,
@@ -77,6 +79,12 @@ RK4_IMAGINARY_LIMIT = 2.0 * math.sqrt(2.0)  # ... and on the imaginary axis
 RK4_SAFE_RADIUS = 2.61  # every left-half-plane ray stays stable up to this h|λ| (min ≈ 2.616)
 CYLINDER_NAMES = ("boom", "knuckle", "telescope")
 _SENSITIVITY_STEP = 1.01  # parameters are scaled by 1 % to measure the sensitivities
+
+
+# the state columns whose modes RK4 integrates: all but the spools' positions and rates
+_RK4_COLUMNS = np.array(
+    [c for c in range(N_STATE) if not (S_U <= c < S_U + 3 or S_UD <= c < S_UD + 3)]
+)
 
 
 class StiffnessError(ValueError):
@@ -174,9 +182,14 @@ def fastest_modes(
     dt: float,
     state: str = "",
 ) -> list[Mode]:
-    """Every mode of the rig linearised at ``x`` (named ``state``), fastest first, rated for
-    the step ``dt`` (s). One eigenvalue of each complex-conjugate pair is kept."""
-    eig = np.linalg.eigvals(jacobian(p, x, tier))
+    """Every mode of the rig linearised at ``x`` (named ``state``) that RK4 integrates,
+    fastest first, rated for the step ``dt`` (s). One eigenvalue of each complex-conjugate
+    pair is kept.
+
+    The spools are left out: their law depends on nothing but the held command, so the
+    Jacobian is block-triangular and their two modes per valve are its spool block's, which
+    the kernel advances by its exact transition (docs/model.md §6), not by RK4."""
+    eig = np.linalg.eigvals(jacobian(p, x, tier)[np.ix_(_RK4_COLUMNS, _RK4_COLUMNS)])
     if not np.all(np.isfinite(eig)):
         raise FloatingPointError(f"the rates are not finite near the state {state or x}")
     eig = eig[eig.imag >= 0.0]
