@@ -48,8 +48,9 @@ from heave_gym.sim.stiffness import fastest_modes
 # rate⁻⁴ with the tanh law). Measured over 1 s, worst of still and heaving: at 500 / 600 / 1000
 # Hz the tool point is off by 6.5e-3 / 4.5e-3 / 1.8e-3 mm (bound 0.1), q4 by 4.1e-4 / 2.9e-4 /
 # 1.0e-4° (bound 0.01), the pressures by 0.056 / 0.032 / 0.0094 % of supply (bound 0.5): a
-# margin of 16x at the production 600 Hz. The kinematic tier at 200 / 1000 Hz: 4.7e-4 / 1.3e-7 mm,
-# 1.3e-5 / 3.6e-9°, 0.018 / 0.00002 % (at 100 Hz 0.26 mm, past the bound).
+# margin of 16x at the production 600 Hz. The kinematic tier (spools exact, docs/model.md §6) at
+# 100 / 200 / 1000 Hz: 1.3e-2 / 8.1e-4 / 1.3e-6 mm, 3.6e-4 / 2.3e-5 / 3.6e-8°, 0.0081 / 0.00046 /
+# 7e-7 % (at 50 Hz 0.135 mm, past the bound; over 10 s at 100 Hz 2.8e-2 mm, 3.3e-3°).
 PHYSICS_RATES = {
     "hydraulic": (500.0, PHYSICS_RATE["hydraulic"], 1000.0, 2000.0),
     "kinematic": (PHYSICS_RATE["kinematic"], 200.0, 1000.0),
@@ -162,8 +163,8 @@ def _stiffest_draw(tier: str) -> RigParams:
 @pytest.mark.parametrize("tier", TIERS)
 def test_kernel_matches_radau_on_the_stiffest_randomised_rig(tier: str) -> None:
     """1 s of the still experiment on the randomisation's stiffest rig at the production rate
-    (measured: hydraulic 3.4e-3 mm, 2.4e-4°, 0.053 % of supply; kinematic 1.1e-2 mm, 2.3e-4°,
-    0.014 %)."""
+    (measured: hydraulic 3.4e-3 mm, 2.4e-4°, 0.053 % of supply; kinematic 2.6e-2 mm, 6.2e-4°,
+    0.013 %)."""
     rig = _stiffest_draw(tier)
     p = pack_params(rig)
     case = CASES["still"]

@@ -17,6 +17,7 @@ from numba.experimental import structref
 
 from heave_gym.envs.layouts import N_POSE_OBSERVATION, OBS, K, R, T, scaled
 from heave_gym.model import sensors
+from heave_gym.model._jit import NO_REFCOUNT
 from heave_gym.model.kinematics import forward
 from heave_gym.model.layout import (
     N_STATE,
@@ -145,7 +146,7 @@ def step_outcome(
         cost[i] = total
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFCOUNT)
 def post_step(
     state: np.ndarray,
     plant: np.ndarray,
@@ -179,6 +180,7 @@ def post_step(
     truth: np.ndarray,
     terms: np.ndarray,
     costs: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """Fill measurement, observation, truth, reward-term and cost-term rows for ``rows``.
 
@@ -192,11 +194,13 @@ def post_step(
     and pitch as the kernel takes it; where ``in_plane`` (N,) is True the global reference maps
     to frame L through the measured pose (heave, surge, pitch; docs/model.md §7.3) and the
     observation ends with the measured pose, else through the measured heave alone (the paper).
+    ``work`` is scratch space of :func:`post_step_work` floats (its contents do not matter):
+    this function allocates nothing, so it runs without reference counting.
     """
     dim = action.shape[1]
     n_obs = obs.shape[1]
-    values = np.empty(n_obs)  # physical values of one row's observation
-    seen = np.empty(N_STATE)  # the state as the sensors see it
+    values = work[:n_obs]  # physical values of one row's observation
+    seen = work[n_obs : n_obs + N_STATE]  # the state as the sensors see it
     for r in range(rows.shape[0]):
         i = rows[r]
         x = state[i]
@@ -325,6 +329,11 @@ def post_step(
         costs[i, K.pendulum_angle] = 1.0 if abs(swing) > cost_angle else 0.0
 
 
+def post_step_work(n_obs: int) -> int:
+    """Floats of :func:`post_step`'s scratch space for observations of ``n_obs`` entries."""
+    return n_obs + N_STATE
+
+
 POST_STEP_BLOCKS = 16
 """Blocks of rows :func:`post_step_blocks` hands to the threads (a constant: asking numba for
 its thread count inside a compiled function would keep it out of the cache)."""
@@ -364,10 +373,12 @@ def post_step_blocks(
     truth: np.ndarray,
     terms: np.ndarray,
     costs: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """Threaded :func:`post_step`: ``rows`` in :data:`POST_STEP_BLOCKS` blocks that the numba
     threads share, each block a call of the serial :func:`post_step` (rows are independent, so
-    the bits are the same). Called from Python by the vector env's threaded branch, like
+    the bits are the same), with row b of ``work`` ((POST_STEP_BLOCKS, :func:`post_step_work`))
+    for block b's scratch. Called from Python by the vector env's threaded branch, like
     ``kernel.advance_parallel``."""
     n_blocks = min(POST_STEP_BLOCKS, rows.shape[0])
     for b in prange(n_blocks):
@@ -377,7 +388,7 @@ def post_step_blocks(
             state, plant, nominal, heave_amp, heave_omega, heave_phase, surge_pitch, in_plane,
             time, keys, steps, imu_bias, sensor_vec, noise_on, ref, center, scale, bound, action,
             previous_action, weights, scales, diag, cost_angle, sense, dt, rows[lo:hi],
-            measurement, obs, truth, terms, costs,
+            measurement, obs, truth, terms, costs, work[b],
         )  # fmt: skip
 
 
@@ -419,7 +430,7 @@ STEP_FIELDS = (
     # CraneTask: post_step's arrays and settings
     "nominal_plant", "in_plane", "keys", "steps", "imu_bias", "sensor_vec", "sensor_noise",
     "ref", "center", "scale", "bound", "previous_action", "weights", "scales", "cost_angle",
-    "rows", "measurement", "observation", "truth", "terms", "costs",
+    "rows", "measurement", "observation", "truth", "terms", "costs", "post_work",
     # the action path and the step's outcome
     "action_scale", "clipped", "was_clipped", "clipped_actions", "max_angle", "max_error",
     "max_steps", "reward", "cost", "terminated", "truncated", "supply_energy", "info",
@@ -433,9 +444,9 @@ def new_step_arrays(
     surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys, drive_noise,
     rate_bound, nominal_plant, in_plane, keys, steps, imu_bias, sensor_vec,
     sensor_noise, ref, center, scale, bound, previous_action, weights, scales, cost_angle,
-    rows, measurement, observation, truth, terms, costs, action_scale, clipped, was_clipped,
-    clipped_actions, max_angle, max_error, max_steps, reward, cost, terminated, truncated,
-    supply_energy, info,
+    rows, measurement, observation, truth, terms, costs, post_work, action_scale, clipped,
+    was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost, terminated,
+    truncated, supply_energy, info,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """A :class:`StepArrays` of the given fields, in the order of :data:`STEP_FIELDS`
     (compiled and cached, so that building one costs microseconds, not a compilation)."""
@@ -444,8 +455,8 @@ def new_step_arrays(
         surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys,
         drive_noise, rate_bound, nominal_plant, in_plane, keys, steps, imu_bias,
         sensor_vec, sensor_noise, ref, center, scale, bound, previous_action, weights, scales,
-        cost_angle, rows, measurement, observation, truth, terms, costs, action_scale, clipped,
-        was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost,
+        cost_angle, rows, measurement, observation, truth, terms, costs, post_work, action_scale,
+        clipped, was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost,
         terminated, truncated, supply_energy, info,
     )  # fmt: skip
 
@@ -497,7 +508,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
         s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias, s.sensor_vec,
         s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped, s.previous_action,
         s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt, s.rows, s.measurement,
-        s.observation, s.truth, s.terms, s.costs,
+        s.observation, s.truth, s.terms, s.costs, s.post_work,
     )  # fmt: skip
     finish_step(s)
     return STEP_OK

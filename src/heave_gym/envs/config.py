@@ -182,7 +182,7 @@ class EnvConfig(BaseModel):
     control_hz, physics_hz
         Agent rate and RK4 sub-step rate (Hz); ``physics_hz / control_hz`` must be an integer.
         ``physics_hz`` None (default) is the tier's rate,
-        :data:`heave_gym.sim.simulator.PHYSICS_RATE` (600 Hz hydraulic, 200 Hz kinematic).
+        :data:`heave_gym.sim.simulator.PHYSICS_RATE` (600 Hz hydraulic, 100 Hz kinematic).
     params, servo, analytic
         Overrides deep-merged onto ``configs/rig/nominal.yaml``, ``configs/controllers/
         servo.yaml`` (inner layers, joint velocity limits: the ``joint_velocity`` action scale)

@@ -123,7 +123,7 @@ servo-valve-controlled cylinder) carries a payload on an unactuated hinge (angle
 downward vertical) while a Stewart platform heaves underneath it. The physics is the full hydraulic
 model of ``heave_gym.model`` (4-DOF multibody, valve orifices, chamber pressures with bulk modulus,
 friction, relief, end stops) or its fast ``kinematic`` tier, integrated with RK4 at 600 Hz
-(kinematic tier: 200 Hz). The task is the source paper's (Kjelland et al.): keep the tool point on
+(kinematic tier: 100 Hz). The task is the source paper's (Kjelland et al.): keep the tool point on
 a global reference and damp the payload. Scenarios: ``A`` (hold, payload released from 45°), ``B``
 (straight line), ``C`` (sine heave 0.15 m at 0.2 Hz) and ``SeaState`` (JONSWAP heave, random
 payload angle).

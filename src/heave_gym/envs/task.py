@@ -17,6 +17,7 @@ from gymnasium.error import ResetNeeded
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
 from heave_gym.envs._compiled import (
+    POST_STEP_BLOCKS,
     STEP_BAD_ACTION,
     STEP_OK,
     StepArrays,
@@ -28,6 +29,7 @@ from heave_gym.envs._compiled import (
     new_step_arrays,
     post_step,
     post_step_blocks,
+    post_step_work,
     step_outcome,
 )
 from heave_gym.envs.config import ACTION_MODES, MODEL_TIERS, EnvConfig, RewardWeights
@@ -265,6 +267,8 @@ class CraneTask:
         self.truncated = np.zeros(n, dtype=bool)
         self.supply_energy = np.zeros(n)
         self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
+        # post_step's scratch: row 0 for the serial call, a row per block for the threaded one
+        self._post_work = np.empty((POST_STEP_BLOCKS, post_step_work(self.observation.shape[1])))
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
         self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
         # row 0's observation and info values, for single_step (views, so rebuilt with
@@ -497,7 +501,8 @@ class CraneTask:
             self.sensor_vec, bool(self.sensor_noise), self._reference_vector, self.layout.center,
             self.layout.scale, OBSERVATION_BOUND, self.previous_action, self._weights,
             self._scales, self.cost_pendulum_angle, self._all_rows, self.measurement,
-            self.observation, self.truth, self.terms, self.costs, self._action_scale,
+            self.observation, self.truth, self.terms, self.costs, self._post_work[0],
+            self._action_scale,
             self._clipped, self._was_clipped, self.clipped_actions, self.max_pendulum_angle,
             self.max_tool_point_error, int(self.max_steps), self.reward, self.cost,
             self.terminated, self.truncated, self.supply_energy, self._info,
@@ -590,6 +595,7 @@ class CraneTask:
             self.truth,
             self.terms,
             self.costs,
+            self._post_work if driver is post_step_blocks else self._post_work[0],
         )
 
     # --- measurements, observations, truth ---------------------------------------------------
@@ -634,9 +640,9 @@ class CraneTask:
         values = info.copy()  # the info's arrays are views of it
         return (
             observation.copy(),
-            float(self.reward[0]),
-            bool(self.terminated[0]),
-            bool(self.truncated[0]),
+            self.reward.item(0),  # a Python float, as float(self.reward[0]) but faster
+            self.terminated.item(0),
+            self.truncated.item(0),
             _info_dict(values.tolist(), values),
         )
 

@@ -86,8 +86,10 @@ JOINT_RATE_NAMES = ("q1 rate (boom, rad/s)", "q2 rate (knuckle, rad/s)", "q3 rat
 TIERS = {"hydraulic": kernel.TIER_HYDRAULIC, "kinematic": kernel.TIER_KINEMATIC}
 PHYSICS_RATE = {"hydraulic": 600.0, "kinematic": 100.0}
 """Each tier's default RK4 sub-step rate (Hz): the lowest multiple of the 50 Hz control rate that
-keeps every mode of the randomisation ranges inside RK4's stability region with a margin, and
-the Radau comparison's errors a decade below its bounds (docs/model.md §6,
+keeps every mode RK4 integrates inside its stability region with a margin over the
+randomisation ranges, and the Radau comparison's errors within its bounds (the hydraulic tier a
+decade below them; the kinematic tier, whose spools are exact and whose fastest RK4 mode is
+its 35 ms velocity lag, 3x below over 10 s at 100 Hz and past them at 50 Hz; docs/model.md §6,
 ``benchmarks/stiffness.py``)."""
 MODES = {
     "valve": kernel.MODE_VALVE,

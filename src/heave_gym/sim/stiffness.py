@@ -11,7 +11,8 @@ before 2.61 (:data:`RK4_SAFE_RADIUS`).
 :func:`fastest_modes` rates every eigenvalue against the limit along its own ray, and
 :func:`diagnose` names an offending mode by the rig parameters it is most sensitive to (its
 logarithmic sensitivity d ln|λ| / d ln θ to each parameter θ): an oil spring, a friction, an
-end stop, a spool, and which of them to change. Which states to screen, and when, is decided by
+end stop, the kinematic tier's velocity lag, and which of them to change (the spools are
+advanced exactly, not by RK4, and are not rated). Which states to screen, and when, is decided by
 :func:`heave_gym.sim.simulator.screen_rig`, which :class:`~heave_gym.sim.simulator.CraneBatch`
 calls on construction and at every reset.
 """
