@@ -37,7 +37,7 @@ from heave_gym.sim.kernel import (
     D_SATURATION,
     D_STOP,
     D_SUPPLY_ENERGY,
-    advance,
+    advance_with_scratch,
     joint_rates_exceed,
 )
 
@@ -423,10 +423,10 @@ class StepArrays(structref.StructRefProxy):
 
 
 STEP_FIELDS = (
-    # CraneBatch: the kernel's arrays and settings (kernel.advance's arguments)
+    # CraneBatch: the kernel's arrays and settings (kernel.advance_with_scratch's arguments)
     "state", "servo_state", "plant", "nominal", "gains", "heave_amp", "heave_omega",
     "heave_phase", "surge_pitch", "command", "mode", "tier", "time", "dt", "n_sub", "diag",
-    "sense", "noise_keys", "drive_noise", "rate_bound",
+    "sense", "noise_keys", "drive_noise", "rate_bound", "kernel_work",
     # CraneTask: post_step's arrays and settings
     "nominal_plant", "in_plane", "keys", "steps", "imu_bias", "sensor_vec", "sensor_noise",
     "ref", "center", "scale", "bound", "previous_action", "weights", "scales", "cost_angle",
@@ -442,7 +442,7 @@ structref.define_proxy(StepArrays, StepArraysType, STEP_FIELDS)
 def new_step_arrays(
     state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
     surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys, drive_noise,
-    rate_bound, nominal_plant, in_plane, keys, steps, imu_bias, sensor_vec,
+    rate_bound, kernel_work, nominal_plant, in_plane, keys, steps, imu_bias, sensor_vec,
     sensor_noise, ref, center, scale, bound, previous_action, weights, scales, cost_angle,
     rows, measurement, observation, truth, terms, costs, post_work, action_scale, clipped,
     was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost, terminated,
@@ -453,7 +453,7 @@ def new_step_arrays(
     return StepArrays(
         state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
         surge_pitch, command, mode, tier, time, dt, n_sub, diag, sense, noise_keys,
-        drive_noise, rate_bound, nominal_plant, in_plane, keys, steps, imu_bias,
+        drive_noise, rate_bound, kernel_work, nominal_plant, in_plane, keys, steps, imu_bias,
         sensor_vec, sensor_noise, ref, center, scale, bound, previous_action, weights, scales,
         cost_angle, rows, measurement, observation, truth, terms, costs, post_work, action_scale,
         clipped, was_clipped, clipped_actions, max_angle, max_error, max_steps, reward, cost,
@@ -470,10 +470,10 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
     :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
     Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
     already written and ``action`` is not read. Then, as ``CraneBatch.step``: the serial
-    kernel (``advance``) over one control period, the clock, and the checks for a non-finite
-    state and joint rates beyond their bounds (which return at once, leaving the rest of the
-    step undone, for the caller to raise the batch's error); then as ``CraneTask.step``: the
-    step counters, :func:`post_step` and :func:`finish_step`.
+    kernel (``advance_with_scratch``, on ``s.kernel_work``) over one control period, the clock,
+    and the checks for a non-finite state and joint rates beyond their bounds (which return at
+    once, leaving the rest of the step undone, for the caller to raise the batch's error); then
+    as ``CraneTask.step``: the step counters, :func:`post_step` and :func:`finish_step`.
 
     Without ``serial`` the caller has run ``kernel.advance_parallel`` before this call and
     runs :func:`post_step_blocks` and :func:`finish_step` after it returns ``STEP_OK`` (a
@@ -485,10 +485,10 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
         if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
             return STEP_BAD_ACTION
     if serial:
-        advance(
+        advance_with_scratch(
             s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
             s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
-            s.diag, s.sense, s.noise_keys, s.drive_noise,
+            s.diag, s.sense, s.noise_keys, s.drive_noise, s.kernel_work,
         )  # fmt: skip
     period = s.n_sub * s.dt  # s, as CraneBatch.step advances its clock
     for i in range(n):

@@ -491,21 +491,22 @@ class CraneTask:
         }
 
     def _new_step_arrays(self) -> StepArrays:
-        """The fused step's view of this task's and its batch's arrays (no copies)."""
+        """The fused step's view of this task's and its batch's arrays (no copies), with the
+        kernel's scratch for the batch's sub-steps and base motion."""
         b = self.batch
+        kernel_work = np.empty(kernel.scratch_size(b.n_sub, b.heave_amp.shape[1]))
         return new_step_arrays(
             b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
             b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,
             b.n_sub, b.diag, b.sense, b.noise_keys, bool(b.sensor_noise), b.rate_bound,
-            self.nominal_plant, self.in_plane, self.keys, self.steps, self.imu_bias,
+            kernel_work, self.nominal_plant, self.in_plane, self.keys, self.steps, self.imu_bias,
             self.sensor_vec, bool(self.sensor_noise), self._reference_vector, self.layout.center,
             self.layout.scale, OBSERVATION_BOUND, self.previous_action, self._weights,
             self._scales, self.cost_pendulum_angle, self._all_rows, self.measurement,
             self.observation, self.truth, self.terms, self.costs, self._post_work[0],
-            self._action_scale,
-            self._clipped, self._was_clipped, self.clipped_actions, self.max_pendulum_angle,
-            self.max_tool_point_error, int(self.max_steps), self.reward, self.cost,
-            self.terminated, self.truncated, self.supply_energy, self._info,
+            self._action_scale, self._clipped, self._was_clipped, self.clipped_actions,
+            self.max_pendulum_angle, self.max_tool_point_error, int(self.max_steps), self.reward,
+            self.cost, self.terminated, self.truncated, self.supply_energy, self._info,
         )  # fmt: skip
 
     def _physics_error(self, status: int) -> NonFiniteStateError:
