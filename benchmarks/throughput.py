@@ -275,7 +275,7 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
             batch.state, batch.servo_state, batch.plant, batch.nominal, batch.gains,
             batch.heave_amp, batch.heave_omega, batch.heave_phase, batch.surge_pitch,
             batch.command, task.kernel_mode, batch.tier, batch.time, batch.dt, batch.n_sub,
-            batch.diag, batch.sense, batch.noise_keys, batch.sensor_noise,
+            batch.diag, batch.sense, batch.noise_keys, batch.sensor_noise, batch.kernel_scratch(),
         )  # fmt: skip
 
     parts = {

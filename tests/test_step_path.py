@@ -1,5 +1,6 @@
 """Issue 13: the fused compiled step (``CraneTask.advance``, one compiled call per control step)
-and the fast info dict give bit for bit what the checked path gives: the separate calls
+and the fast info dict give what the checked path gives (the physics to rounding, see
+``ROUNDING``; types, keys, flags and counts exactly): the separate calls
 (``CraneTask.step_checked``: the action checks, ``CraneBatch.step``, post_step, step_outcome)
 and an info dict built field by field from the task's arrays. The single env, the vector env
 and the SB3 adapter are each run against a twin stepped through the checked path, with random
@@ -22,6 +23,13 @@ from heave_gym.model.layout import P_BETA, S_QD
 from heave_gym.sim.simulator import NonFiniteStateError, PhysicalBoundsError
 
 PHYSICS_HZ = 1000.0  # explicit, so that a change of the default does not change the twins
+# The fused step runs its own compiled copy of the kernel (numba links the kernel into
+# env_step's module), the checked path the kernel's own compilation; with the kernel's
+# fast-math flags the two may round a last bit differently, depending on which of them numba
+# compiled afresh and which it loaded from its cache (seen in the kinematic tier: 1 ulp of
+# the payload rate). The physics must agree to this relative tolerance; types, keys, flags,
+# counts and the episode ends exactly.
+ROUNDING = 1e-12
 SCENARIOS = ("HeaveCrane-ScenarioA-v0", "HeaveCrane-ScenarioC-v0", "HeaveCrane-SeaState-v0",
              "HeaveCrane-Vessel-v0")  # fmt: skip
 STEPS = 300
@@ -106,10 +114,11 @@ def test_single_env_fused_step_is_the_checked_step(
             action = action.astype(np.float64) * 4.0  # clipped, float64
         action = unusual_layout(action, step)
         ours = fused.step(action)
-        assert_identical(ours, checked_single_step(checked, action), f"step {step}")
+        assert_identical(ours, checked_single_step(checked, action), f"step {step}", ROUNDING)
         if ours[2] or ours[3]:
             ends += 1
-            assert_identical(fused.reset(), checked_reset(checked), f"reset after step {step}")
+            where = f"reset after step {step}"
+            assert_identical(fused.reset(), checked_reset(checked), where, ROUNDING)
     assert fused.task.clipped_actions[0] > 0  # the clipping was exercised
     # the usual actions took env_step's compiled function without the dispatch
     assert set(fused.task._step_entries) == {np.dtype(np.float32), np.dtype(np.float64)}
@@ -129,7 +138,9 @@ def test_residual_mode_and_checked_actions_take_the_same_path() -> None:
             action = action.tolist()
         elif step % 3 == 2:
             action = np.array([1, -1])  # int64: the checked path converts it
-        assert_identical(fused.step(action), checked_single_step(checked, action), f"{step}")
+        assert_identical(
+            fused.step(action), checked_single_step(checked, action), f"{step}", ROUNDING
+        )
 
 
 def test_returned_observation_and_info_do_not_change_with_later_steps() -> None:
@@ -166,7 +177,9 @@ def test_bad_actions_raise_as_before_and_change_nothing(action: Any, message: st
     with pytest.raises(ValueError, match=message):
         twin.task.step_checked(action)
     good = np.array([0.2, -0.1], np.float32)
-    assert_identical(env.step(good), checked_single_step(twin, good), "after a bad action")
+    assert_identical(
+        env.step(good), checked_single_step(twin, good), "after a bad action", ROUNDING
+    )
 
 
 def test_step_before_reset_raises_reset_needed() -> None:
@@ -229,7 +242,7 @@ def test_vector_env_fused_step_is_the_checked_step(model: str) -> None:
     rng = np.random.default_rng(4)
     for step in range(120):
         action = random_action(rng, (5, 2))
-        assert_identical(fused.step(action), checked.step(action), f"step {step}")
+        assert_identical(fused.step(action), checked.step(action), f"step {step}", ROUNDING)
 
 
 def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
@@ -251,8 +264,8 @@ def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
     rng = np.random.default_rng(6)
     for step in range(80):
         action = random_action(rng, (4, 2))
-        assert_identical(fused.step(action), checked.step(action), f"step {step}")
-        assert_identical(fused.reset_infos, checked.reset_infos, f"reset infos {step}")
+        assert_identical(fused.step(action), checked.step(action), f"step {step}", ROUNDING)
+        assert_identical(fused.reset_infos, checked.reset_infos, f"reset infos {step}", ROUNDING)
 
 
 def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -277,5 +290,5 @@ def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) ->
     rng = np.random.default_rng(9)
     for step in range(50):
         action = random_action(rng, (n, 2))
-        assert_identical(fused.step(action), checked.step(action), f"step {step}")
+        assert_identical(fused.step(action), checked.step(action), f"step {step}", ROUNDING)
     assert len(calls) == 2 * 50  # both twins, so the fused env took the threaded branch

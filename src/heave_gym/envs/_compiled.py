@@ -37,7 +37,7 @@ from heave_gym.sim.kernel import (
     D_SATURATION,
     D_STOP,
     D_SUPPLY_ENERGY,
-    advance_with_scratch,
+    advance,
     joint_rates_exceed,
 )
 
@@ -423,7 +423,7 @@ class StepArrays(structref.StructRefProxy):
 
 
 STEP_FIELDS = (
-    # CraneBatch: the kernel's arrays and settings (kernel.advance_with_scratch's arguments)
+    # CraneBatch: the kernel's arrays and settings (kernel.advance's arguments)
     "state", "servo_state", "plant", "nominal", "gains", "heave_amp", "heave_omega",
     "heave_phase", "surge_pitch", "command", "mode", "tier", "time", "dt", "n_sub", "diag",
     "sense", "noise_keys", "drive_noise", "rate_bound", "kernel_work",
@@ -470,7 +470,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
     :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
     Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
     already written and ``action`` is not read. Then, as ``CraneBatch.step``: the serial
-    kernel (``advance_with_scratch``, on ``s.kernel_work``) over one control period, the clock,
+    kernel (``advance``, on ``s.kernel_work``) over one control period, the clock,
     and the checks for a non-finite state and joint rates beyond their bounds (which return at
     once, leaving the rest of the step undone, for the caller to raise the batch's error); then
     as ``CraneTask.step``: the step counters, :func:`post_step` and :func:`finish_step`.
@@ -485,7 +485,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
         if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
             return STEP_BAD_ACTION
     if serial:
-        advance_with_scratch(
+        advance(
             s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
             s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
             s.diag, s.sense, s.noise_keys, s.drive_noise, s.kernel_work,

@@ -491,10 +491,10 @@ class CraneTask:
         }
 
     def _new_step_arrays(self) -> StepArrays:
-        """The fused step's view of this task's and its batch's arrays (no copies), with the
-        kernel's scratch for the batch's sub-steps and base motion."""
+        """The fused step's view of this task's and its batch's arrays (no copies), the kernel's
+        scratch (``CraneBatch.kernel_scratch``) among them."""
         b = self.batch
-        kernel_work = np.empty(kernel.scratch_size(b.n_sub, b.heave_amp.shape[1]))
+        kernel_work = b.kernel_scratch()
         return new_step_arrays(
             b.state, b.servo_state, b.plant, b.nominal, b.gains, b.heave_amp, b.heave_omega,
             b.heave_phase, b.surge_pitch, b.command, self.kernel_mode, b.tier, b.time, b.dt,

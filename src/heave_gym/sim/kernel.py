@@ -953,38 +953,8 @@ _ADVANCE_DOC = """Advance every rig by ``n_sub`` RK4 sub-steps of ``dt`` seconds
     """
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def advance(
-    state: np.ndarray,
-    servo_state: np.ndarray,
-    plant: np.ndarray,
-    nominal: np.ndarray,
-    gains: np.ndarray,
-    heave_amp: np.ndarray,
-    heave_omega: np.ndarray,
-    heave_phase: np.ndarray,
-    surge_pitch: np.ndarray,
-    command: np.ndarray,
-    mode: int,
-    tier: int,
-    t0: np.ndarray,
-    dt: float,
-    n_sub: int,
-    diag: np.ndarray,
-    sense: np.ndarray,
-    keys: np.ndarray,
-    noise_on: bool,
-) -> None:
-    # one for all rows, which run one after another
-    scratch = np.empty(scratch_size(n_sub, heave_amp.shape[1]))
-    advance_with_scratch(
-        state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
-        surge_pitch, command, mode, tier, t0, dt, n_sub, diag, sense, keys, noise_on, scratch,
-    )  # fmt: skip
-
-
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
-def advance_with_scratch(
+def advance(
     state: np.ndarray,
     servo_state: np.ndarray,
     plant: np.ndarray,
@@ -1006,9 +976,6 @@ def advance_with_scratch(
     noise_on: bool,
     scratch: np.ndarray,
 ) -> None:
-    """:func:`advance` with the caller's ``scratch`` (:func:`scratch_size` floats, contents
-    irrelevant, shared by the rows in turn): it allocates nothing, so it runs without
-    reference counting. The fused env step keeps one scratch per task."""
     for i in range(state.shape[0]):
         _advance_row(
             state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
@@ -1050,7 +1017,14 @@ def advance_parallel(
         )  # fmt: skip
 
 
-advance.__doc__ = _ADVANCE_DOC
+advance.__doc__ = (
+    _ADVANCE_DOC.rstrip()
+    + """
+    scratch : (scratch_size(n_sub, K),) float64
+        Work space, contents irrelevant (:func:`scratch_size`), which the rows use in turn:
+        this driver allocates nothing, so it runs without reference counting.
+    """
+)
 advance_parallel.__doc__ = _ADVANCE_DOC.replace(
     "Advance every", "Threaded :func:`advance`: advance every", 1
 )

@@ -419,6 +419,7 @@ class CraneBatch:
         self.diag = np.zeros((self.n, kernel.N_DIAG))
         self.command = np.zeros((self.n, 3))
         self.heave_amp = np.zeros((self.n, 1))
+        self._kernel_scratch = np.empty(0)  # kernel_scratch() sizes it at the first step
         self.heave_omega = np.zeros((self.n, 1))
         self.heave_phase = np.zeros((self.n, 1))
         # surge and pitch on the heave's frequencies (kernel.advance: surge_pitch), zero: the
@@ -525,13 +526,25 @@ class CraneBatch:
         :attr:`command` in the ``kernel.MODE_*`` ``mode_id``: the threaded driver where
         :func:`use_threads` says so, the serial one otherwise. No clock, no checks: that is
         :meth:`step` (and the env's fused step)."""
-        driver = kernel.advance_parallel if use_threads(self.n) else kernel.advance
-        driver(
+        args = (
             self.state, self.servo_state, self.plant, self.nominal, self.gains, self.heave_amp,
             self.heave_omega, self.heave_phase, self.surge_pitch, self.command, mode_id,
             self.tier, self.time, self.dt, self.n_sub, self.diag, self.sense, self.noise_keys,
             self.sensor_noise,
         )  # fmt: skip
+        if use_threads(self.n):
+            kernel.advance_parallel(*args)
+        else:
+            kernel.advance(*args, self.kernel_scratch())
+
+    def kernel_scratch(self) -> np.ndarray:
+        """The serial kernel's work space for this batch's sub-steps and base motion
+        (:func:`heave_gym.sim.kernel.scratch_size` floats), kept between calls and renewed
+        when :meth:`set_heave` or :meth:`set_base_motion` lengthen the motion arrays."""
+        size = kernel.scratch_size(self.n_sub, self.heave_amp.shape[1])
+        if self._kernel_scratch.shape[0] != size:
+            self._kernel_scratch = np.empty(size)
+        return self._kernel_scratch
 
     def step_error(self, mode: str | int) -> NonFiniteStateError | None:
         """What is wrong after the last step, or None: a row whose state became non-finite
