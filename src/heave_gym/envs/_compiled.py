@@ -37,6 +37,7 @@ from heave_gym.sim.kernel import (
     D_SATURATION,
     D_STOP,
     D_SUPPLY_ENERGY,
+    PARALLEL_BLOCKS,
     advance,
     joint_rates_exceed,
 )
@@ -334,11 +335,6 @@ def post_step_work(n_obs: int) -> int:
     return n_obs + N_STATE
 
 
-POST_STEP_BLOCKS = 16
-"""Blocks of rows :func:`post_step_blocks` hands to the threads (a constant: asking numba for
-its thread count inside a compiled function would keep it out of the cache)."""
-
-
 @njit(cache=True, parallel=True)
 def post_step_blocks(
     state: np.ndarray,
@@ -375,12 +371,12 @@ def post_step_blocks(
     costs: np.ndarray,
     work: np.ndarray,
 ) -> None:
-    """Threaded :func:`post_step`: ``rows`` in :data:`POST_STEP_BLOCKS` blocks that the numba
+    """Threaded :func:`post_step`: ``rows`` in :data:`PARALLEL_BLOCKS` blocks that the numba
     threads share, each block a call of the serial :func:`post_step` (rows are independent, so
-    the bits are the same), with row b of ``work`` ((POST_STEP_BLOCKS, :func:`post_step_work`))
+    the bits are the same), with row b of ``work`` ((PARALLEL_BLOCKS, :func:`post_step_work`))
     for block b's scratch. Called from Python by the vector env's threaded branch, like
     ``kernel.advance_parallel``."""
-    n_blocks = min(POST_STEP_BLOCKS, rows.shape[0])
+    n_blocks = min(PARALLEL_BLOCKS, rows.shape[0])
     for b in prange(n_blocks):
         lo = b * rows.shape[0] // n_blocks
         hi = (b + 1) * rows.shape[0] // n_blocks

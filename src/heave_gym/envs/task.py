@@ -17,7 +17,6 @@ from gymnasium.error import ResetNeeded
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
 from heave_gym.envs._compiled import (
-    POST_STEP_BLOCKS,
     STEP_BAD_ACTION,
     STEP_OK,
     StepArrays,
@@ -268,7 +267,9 @@ class CraneTask:
         self.supply_energy = np.zeros(n)
         self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
         # post_step's scratch: row 0 for the serial call, a row per block for the threaded one
-        self._post_work = np.empty((POST_STEP_BLOCKS, post_step_work(self.observation.shape[1])))
+        self._post_work = np.empty(
+            (kernel.PARALLEL_BLOCKS, post_step_work(self.observation.shape[1]))
+        )
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
         self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
         # row 0's observation and info values, for single_step (views, so rebuilt with

@@ -984,6 +984,12 @@ def advance(
         )  # fmt: skip
 
 
+PARALLEL_BLOCKS = 16
+"""Blocks of rows the threaded drivers (:func:`advance_parallel`, ``envs._compiled.
+post_step_blocks``) hand to the threads (a constant: asking numba for its thread count inside
+a compiled function would keep it out of the cache)."""
+
+
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def advance_parallel(
     state: np.ndarray,
@@ -1007,14 +1013,19 @@ def advance_parallel(
     noise_on: bool,
 ) -> None:
     # Rows are independent: threads agree with the serial driver to round-off (each driver is
-    # compiled on its own, and fast-math contraction may round a last bit differently).
+    # compiled on its own, and fast-math contraction may round a last bit differently). The
+    # threads share PARALLEL_BLOCKS blocks of rows, one scratch array per block.
     size = scratch_size(n_sub, heave_amp.shape[1])
-    for i in prange(state.shape[0]):
-        _advance_row(
-            state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i], heave_omega[i],
-            heave_phase[i], surge_pitch[i], command[i], mode, tier, t0[i], dt, n_sub, diag[i],
-            sense[i], keys[i], noise_on, np.empty(size),
-        )  # fmt: skip
+    n = state.shape[0]
+    n_blocks = min(PARALLEL_BLOCKS, n)
+    for b in prange(n_blocks):
+        scratch = np.empty(size)
+        for i in range(b * n // n_blocks, (b + 1) * n // n_blocks):
+            _advance_row(
+                state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i],
+                heave_omega[i], heave_phase[i], surge_pitch[i], command[i], mode, tier, t0[i],
+                dt, n_sub, diag[i], sense[i], keys[i], noise_on, scratch,
+            )  # fmt: skip
 
 
 advance.__doc__ = (
