@@ -795,7 +795,8 @@ def _advance_row(
     half = 0.5 * dt
     lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
     # the spools' law is linear with the command held over a sub-step: their exact transitions
-    # over h/2 and h (docs/model.md §6) replace RK4's, which would bind the rate at 40 Hz
+    # over h/2 and h (docs/model.md §6) replace RK4, on which the 40 Hz spools would bind the
+    # kinematic tier's rate
     mid = spool_transition(p[P_WV], p[P_ZV], half)
     end = spool_transition(p[P_WV], p[P_ZV], dt)
     for c in range(diag.shape[0]):
