@@ -1,15 +1,20 @@
 """Compiler flags shared by the physics kernels.
 
-LLVM may contract multiply-adds, reassociate sums and use reciprocal approximations, which
-speeds up the hot loop; the flags that assume no NaN or infinity are left out, so the kernel's
-non-finite-state check still works.
+The kernels compile with IEEE arithmetic (no fast-math flags). numba links a compiled function
+into every caller's module, and LLVM optimises each copy in its context: with fast-math
+(contracted multiply-adds, reassociated sums, reciprocal approximations) two copies of the same
+kernel, or one compiled afresh and one loaded from numba's cache, rounded a last bit
+differently. A run resumed from cached cells then differed from an uninterrupted one, and the
+env's fused step from the batch's checked step (tests/test_benchmark.py, tests/test_step_path.py).
+IEEE arithmetic gives the same bits in every context, for about 5 % of a hydraulic step
+(README, Speed).
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
+FASTMATH: set[str] = set()  # no fast-math flag: see the module docstring
 
 # Hot-loop functions that allocate nothing are compiled without numba's reference counting
 # (``_nrt=False``): its atomic increment and decrement of every array argument at each call

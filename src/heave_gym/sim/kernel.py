@@ -1013,9 +1013,8 @@ def advance_parallel(
     keys: np.ndarray,
     noise_on: bool,
 ) -> None:
-    # Rows are independent: threads agree with the serial driver to round-off (each driver is
-    # compiled on its own, and fast-math contraction may round a last bit differently). The
-    # threads share PARALLEL_BLOCKS blocks of rows, one scratch array per block.
+    # Rows are independent, and with IEEE arithmetic (model/_jit.py) the threads give the
+    # serial driver's bits. They share PARALLEL_BLOCKS blocks of rows, one scratch per block.
     size = scratch_size(n_sub, heave_amp.shape[1])
     n = state.shape[0]
     n_blocks = min(PARALLEL_BLOCKS, n)
