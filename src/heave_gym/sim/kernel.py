@@ -500,9 +500,9 @@ def _base_motion(
     frequencies ω: ``surge_pitch`` rows are the surge amplitudes (m) and phases (rad), then the
     pitch amplitudes (rad) and phases (rad). ``work`` holds 5 floats per component.
 
-    The heave's phasors turn all components at once per row (a loop the compiler vectorises;
-    a sea state has 64 components), so its sum may round differently from one component at a
-    time (1e-16 relative)."""
+    The heave's phasors turn all components at once per row, in one loop over the components
+    (a sea state has 64); with IEEE arithmetic (:mod:`heave_gym.model._jit`) the sums run in
+    component order."""
     n = amp.shape[0]
     s = work[0:n]  # sin and cos of each component's phase at the current row
     c = work[n : 2 * n]
