@@ -368,7 +368,10 @@ def linearised_oil_spring_modes(
     pistons = np.abs(vectors[:3, :]) * arms[:, None]
     shares = pistons / np.maximum(pistons.max(axis=0), 1e-300)
     dominant = np.argmax(pistons, axis=0)
-    pairs = np.flatnonzero(eigenvalues.imag > 1e-9 * np.abs(eigenvalues))
+    # the zero modes (bristles and memories at rest) come out of the finite differences as
+    # round-off, possibly as a "pair" of 1e-16 Hz: a mode is at least 1e-9 of the fastest
+    modal = np.abs(eigenvalues) > 1e-9 * np.abs(eigenvalues).max()
+    pairs = np.flatnonzero(modal & (eigenvalues.imag > 1e-9 * np.abs(eigenvalues)))
     swing = 2.0 * math.pi * natural_frequency_hz(p)
     pairs = pairs[np.argsort(np.abs(eigenvalues[pairs]))]
     payload = pairs[np.argmin(np.abs(np.abs(eigenvalues[pairs]) - swing))]
@@ -379,7 +382,7 @@ def linearised_oil_spring_modes(
             lam = complex(eigenvalues[own[0]])
             omega_n, zeta, share = abs(lam), -lam.real / abs(lam), shares[:, own[0]]
         else:
-            real = np.flatnonzero((np.abs(eigenvalues.imag) <= 1e-9 * np.abs(eigenvalues))
+            real = np.flatnonzero(modal & (np.abs(eigenvalues.imag) <= 1e-9 * np.abs(eigenvalues))
                                   & (dominant == j) & (eigenvalues.real < 0.0))  # fmt: skip
             if real.size < 2:
                 raise ValueError(f"joint {j}: no oil-spring mode in the linearised plant")
