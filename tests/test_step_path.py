@@ -24,11 +24,11 @@ from heave_gym.sim.simulator import NonFiniteStateError, PhysicalBoundsError
 
 PHYSICS_HZ = 1000.0  # explicit, so that a change of the default does not change the twins
 # The fused step runs its own compiled copy of the kernel (numba links the kernel into
-# env_step's module), the checked path the kernel's own compilation; with the kernel's
-# fast-math flags the two may round a last bit differently, depending on which of them numba
-# compiled afresh and which it loaded from its cache (seen in the kinematic tier: 1 ulp of
-# the payload rate). The physics must agree to this relative tolerance; types, keys, flags,
-# counts and the episode ends exactly.
+# env_step's module), the checked path the kernel's own compilation. With fast-math flags the
+# two rounded a last bit differently, depending on which of them numba compiled afresh and
+# which it loaded from its cache (1 ulp of the payload rate in the kinematic tier); the kernels
+# now compile with IEEE arithmetic (heave_gym.model._jit), and this tolerance stays as the
+# bound on that rounding. Types, keys, flags, counts and the episode ends compare exactly.
 ROUNDING = 1e-12
 SCENARIOS = ("HeaveCrane-ScenarioA-v0", "HeaveCrane-ScenarioC-v0", "HeaveCrane-SeaState-v0",
              "HeaveCrane-Vessel-v0")  # fmt: skip

@@ -41,7 +41,7 @@ def _make_vec(env_id: str, n: int, **kwargs: Any) -> HeaveCraneVectorEnv:
 def _assert_same(actual: Any, desired: Any, where: str, exact: bool) -> None:
     if exact:
         np.testing.assert_array_equal(actual, desired, err_msg=where)
-    else:  # the threaded driver's own compilation may round a last bit differently
+    else:  # the threaded driver's own compilation (a last-bit bound, heave_gym.model._jit)
         np.testing.assert_allclose(actual, desired, rtol=1e-12, atol=1e-15, err_msg=where)
 
 

@@ -30,13 +30,11 @@ from heave_gym.model.layout import (
     C_AA,
     C_AB,
     C_LEAK,
-    N_INTEGRATED,
     P_SW_FRICTION,
     P_SW_LEAKAGE,
     S_PA,
     S_PB,
     S_U,
-    S_UD,
     S_VHELD,
     S_VPLAY,
     V_BIAS,
@@ -54,7 +52,7 @@ from heave_gym.sim.simulator import (
     equilibrium_state,
     natural_frequency_hz,
 )
-from heave_gym.sim.stiffness import jacobian
+from heave_gym.sim.stiffness import rk4_jacobian
 
 __all__ = [
     "SWITCHES",
@@ -360,10 +358,8 @@ def linearised_oil_spring_modes(
         raise ValueError(f"pose = {pose}: outside the rig's workspace margin")
     p = _switched_off(pack_params(rig), switched_off)
     x = holding_spools(p, (*q, 0.0))
-    # every integrated state but the spools' positions and rates
-    keep = [i for i in range(N_INTEGRATED) if not S_U <= i < S_UD + 3]
-    reduced = jacobian(p, x, TIERS["hydraulic"])[np.ix_(keep, keep)]
-    eigenvalues, vectors = np.linalg.eig(reduced)
+    # every integrated state but the spools' positions and rates (frozen)
+    eigenvalues, vectors = np.linalg.eig(rk4_jacobian(p, x, TIERS["hydraulic"]))
     arms = np.array([cylinder_geometry(p, j, float(q[j]))[1] for j in range(3)])
     pistons = np.abs(vectors[:3, :]) * arms[:, None]
     shares = pistons / np.maximum(pistons.max(axis=0), 1e-300)

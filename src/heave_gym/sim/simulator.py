@@ -419,12 +419,12 @@ class CraneBatch:
         self.diag = np.zeros((self.n, kernel.N_DIAG))
         self.command = np.zeros((self.n, 3))
         self.heave_amp = np.zeros((self.n, 1))
-        self._kernel_scratch = np.empty(0)  # kernel_scratch() sizes it at the first step
         self.heave_omega = np.zeros((self.n, 1))
         self.heave_phase = np.zeros((self.n, 1))
         # surge and pitch on the heave's frequencies (kernel.advance: surge_pitch), zero: the
         # paper's pure heave
         self.surge_pitch = np.zeros((self.n, 4, 1))
+        self._kernel_scratch = np.empty(0)  # kernel_scratch() sizes it at the first step
         self.physics_rate = float(physics_rate)
         for rig in {id(r): r for r in rigs}.values():
             check_latencies(rig, self.physics_rate)

@@ -35,6 +35,7 @@ from heave_gym.model.layout import (
     L_SIGMA0,
     L_SIGMA1,
     L_VS,
+    N_INTEGRATED,
     N_STATE,
     P_BC,
     P_BETA,
@@ -63,6 +64,7 @@ from heave_gym.params import nominal_rig
 from heave_gym.sim import kernel
 
 __all__ = [
+    "RK4_COLUMNS",
     "RK4_IMAGINARY_LIMIT",
     "RK4_REAL_LIMIT",
     "RK4_SAFE_RADIUS",
@@ -71,6 +73,7 @@ __all__ = [
     "diagnose",
     "fastest_modes",
     "jacobian",
+    "rk4_jacobian",
     "rk4_limit",
     "sensitivities",
 ]
@@ -82,10 +85,10 @@ CYLINDER_NAMES = ("boom", "knuckle", "telescope")
 _SENSITIVITY_STEP = 1.01  # parameters are scaled by 1 % to measure the sensitivities
 
 
-# the state columns whose modes RK4 integrates: all but the spools' positions and rates
-_RK4_COLUMNS = np.array(
-    [c for c in range(N_STATE) if not (S_U <= c < S_U + 3 or S_UD <= c < S_UD + 3)]
-)
+RK4_COLUMNS = np.array([c for c in range(N_INTEGRATED) if not S_U <= c < S_UD + 3])
+"""The state columns whose modes the kernel's RK4 integrates: the integrated ones but the
+spools' positions and rates (which it advances by their exact transition) and the valve
+memories (which change between sub-steps)."""
 
 
 class StiffnessError(ValueError):
@@ -134,6 +137,13 @@ def jacobian(p: np.ndarray, x: np.ndarray, tier: int) -> np.ndarray:
         jac[:, i] = (f_plus - f_minus) / (2.0 * step)
         plus[i] = minus[i] = x[i]
     return jac
+
+
+def rk4_jacobian(p: np.ndarray, x: np.ndarray, tier: int) -> np.ndarray:
+    """:func:`jacobian` on :data:`RK4_COLUMNS`. The spools' rates depend on nothing but the
+    held command, so the full Jacobian is block-triangular and these rows and columns carry
+    exactly the other modes."""
+    return jacobian(p, x, tier)[np.ix_(RK4_COLUMNS, RK4_COLUMNS)]
 
 
 @dataclass(frozen=True)
@@ -187,10 +197,9 @@ def fastest_modes(
     fastest first, rated for the step ``dt`` (s). One eigenvalue of each complex-conjugate
     pair is kept.
 
-    The spools are left out: their law depends on nothing but the held command, so the
-    Jacobian is block-triangular and their two modes per valve are its spool block's, which
-    the kernel advances by its exact transition (docs/model.md §6), not by RK4."""
-    eig = np.linalg.eigvals(jacobian(p, x, tier)[np.ix_(_RK4_COLUMNS, _RK4_COLUMNS)])
+    The spools are left out (:func:`rk4_jacobian`): the kernel advances them by their exact
+    transition (docs/model.md §6), not by RK4."""
+    eig = np.linalg.eigvals(rk4_jacobian(p, x, tier))
     if not np.all(np.isfinite(eig)):
         raise FloatingPointError(f"the rates are not finite near the state {state or x}")
     eig = eig[eig.imag >= 0.0]
@@ -255,7 +264,7 @@ def sensitivities(
             continue
         perturbed = p.copy()
         perturbed[index] *= _SENSITIVITY_STEP
-        eig = np.linalg.eigvals(jacobian(perturbed, x, tier))
+        eig = np.linalg.eigvals(rk4_jacobian(perturbed, x, tier))
         nearest = eig[np.argmin(np.abs(eig - eigenvalue))]
         value = math.log(abs(nearest) / abs(eigenvalue)) / math.log(_SENSITIVITY_STEP)
         out.append((field, mechanism, value))
