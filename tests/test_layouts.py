@@ -67,6 +67,15 @@ def test_the_compiled_task_writes_every_column(mode: str) -> None:
         assert not unwritten, f"{name}: columns {unwritten} are never written"
 
 
+def test_post_step_refuses_scratch_of_another_layout() -> None:
+    venv = HeaveCraneVectorEnv(num_envs=2, model="kinematic")
+    venv.reset(seed=0)
+    task = venv.task
+    task._post_work = np.empty((task._post_work.shape[0], task._post_work.shape[1] - 1))
+    with pytest.raises(ValueError, match="post_step_work"):
+        task._post_step(task._all_rows, task.previous_action, task._zero_diag)
+
+
 def test_info_keys_and_reward_weights_follow_the_tables() -> None:
     env = HeaveCraneEnv("C", model="kinematic")
     env.reset(seed=0)

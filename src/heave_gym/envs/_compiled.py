@@ -147,8 +147,26 @@ def step_outcome(
         cost[i] = total
 
 
+@njit(cache=True, inline="always")
+def post_step_work(n_obs: int) -> int:
+    """Floats of :func:`post_step`'s scratch space for observations of ``n_obs`` entries: one
+    row's physical observation values, then the state as the sensors see it."""
+    return n_obs + N_STATE
+
+
+@njit(cache=True, inline="always")
+def _post_step_scratch(work: np.ndarray, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`post_step`'s views of ``work``: the physical values of one row's observation
+    (``n_obs``), then the state as the sensors see it (``N_STATE``)."""
+    if work.shape[0] != post_step_work(n_obs):
+        raise ValueError("post_step: work must hold post_step_work(n_obs) floats")
+    return work[:n_obs], work[n_obs:]
+
+
 @njit(cache=True, **NO_REFCOUNT)
 def post_step(
+    rows: np.ndarray,
+    work: np.ndarray,
     state: np.ndarray,
     plant: np.ndarray,
     nominal: np.ndarray,
@@ -175,13 +193,11 @@ def post_step(
     cost_angle: float,
     sense: np.ndarray,
     dt: float,
-    rows: np.ndarray,
     measurement: np.ndarray,
     obs: np.ndarray,
     truth: np.ndarray,
     terms: np.ndarray,
     costs: np.ndarray,
-    work: np.ndarray,
 ) -> None:
     """Fill measurement, observation, truth, reward-term and cost-term rows for ``rows``.
 
@@ -200,8 +216,7 @@ def post_step(
     """
     dim = action.shape[1]
     n_obs = obs.shape[1]
-    values = work[:n_obs]  # physical values of one row's observation
-    seen = work[n_obs : n_obs + N_STATE]  # the state as the sensors see it
+    values, seen = _post_step_scratch(work, n_obs)
     for r in range(rows.shape[0]):
         i = rows[r]
         x = state[i]
@@ -330,62 +345,18 @@ def post_step(
         costs[i, K.pendulum_angle] = 1.0 if abs(swing) > cost_angle else 0.0
 
 
-def post_step_work(n_obs: int) -> int:
-    """Floats of :func:`post_step`'s scratch space for observations of ``n_obs`` entries."""
-    return n_obs + N_STATE
-
-
 @njit(cache=True, parallel=True)
-def post_step_blocks(
-    state: np.ndarray,
-    plant: np.ndarray,
-    nominal: np.ndarray,
-    heave_amp: np.ndarray,
-    heave_omega: np.ndarray,
-    heave_phase: np.ndarray,
-    surge_pitch: np.ndarray,
-    in_plane: np.ndarray,
-    time: np.ndarray,
-    keys: np.ndarray,
-    steps: np.ndarray,
-    imu_bias: np.ndarray,
-    sensor_vec: np.ndarray,
-    noise_on: bool,
-    ref: np.ndarray,
-    center: np.ndarray,
-    scale: np.ndarray,
-    bound: float,
-    action: np.ndarray,
-    previous_action: np.ndarray,
-    weights: np.ndarray,
-    scales: np.ndarray,
-    diag: np.ndarray,
-    cost_angle: float,
-    sense: np.ndarray,
-    dt: float,
-    rows: np.ndarray,
-    measurement: np.ndarray,
-    obs: np.ndarray,
-    truth: np.ndarray,
-    terms: np.ndarray,
-    costs: np.ndarray,
-    work: np.ndarray,
-) -> None:
+def post_step_blocks(rows: np.ndarray, work: np.ndarray, *fields: Any) -> None:
     """Threaded :func:`post_step`: ``rows`` in :data:`PARALLEL_BLOCKS` blocks that the numba
-    threads share, each block a call of the serial :func:`post_step` (rows are independent, so
-    the bits are the same), with row b of ``work`` ((PARALLEL_BLOCKS, :func:`post_step_work`))
-    for block b's scratch. Called from Python by the vector env's threaded branch, like
-    ``kernel.advance_parallel``."""
+    threads share, each block a call of the serial :func:`post_step` on the same ``fields``
+    (its arguments after ``work``; rows are independent, so the bits are the same), with row b
+    of ``work`` ((PARALLEL_BLOCKS, :func:`post_step_work`)) for block b's scratch. Called from
+    Python by the vector env's threaded branch, like ``kernel.advance_parallel``."""
     n_blocks = min(PARALLEL_BLOCKS, rows.shape[0])
     for b in prange(n_blocks):
         lo = b * rows.shape[0] // n_blocks
         hi = (b + 1) * rows.shape[0] // n_blocks
-        post_step(
-            state, plant, nominal, heave_amp, heave_omega, heave_phase, surge_pitch, in_plane,
-            time, keys, steps, imu_bias, sensor_vec, noise_on, ref, center, scale, bound, action,
-            previous_action, weights, scales, diag, cost_angle, sense, dt, rows[lo:hi],
-            measurement, obs, truth, terms, costs, work[b],
-        )  # fmt: skip
+        post_step(rows[lo:hi], work[b], *fields)
 
 
 # --- the fused control step -----------------------------------------------------------------
@@ -500,11 +471,11 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int
     if not serial:
         return STEP_OK
     post_step(
-        s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega, s.heave_phase,
-        s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias, s.sensor_vec,
-        s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped, s.previous_action,
-        s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt, s.rows, s.measurement,
-        s.observation, s.truth, s.terms, s.costs, s.post_work,
+        s.rows, s.post_work, s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega,
+        s.heave_phase, s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias,
+        s.sensor_vec, s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped,
+        s.previous_action, s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt,
+        s.measurement, s.observation, s.truth, s.terms, s.costs,
     )  # fmt: skip
     finish_step(s)
     return STEP_OK

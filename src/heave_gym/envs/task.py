@@ -565,6 +565,8 @@ class CraneTask:
         ``rows`` on the task's arrays, for the clipped ``action`` and the kernel's ``diag``."""
         b = self.batch
         driver(
+            rows,
+            self._post_work if driver is post_step_blocks else self._post_work[0],
             b.state,
             b.plant,
             self.nominal_plant,
@@ -591,13 +593,11 @@ class CraneTask:
             self.cost_pendulum_angle,
             b.sense,
             b.dt,
-            rows,
             self.measurement,
             self.observation,
             self.truth,
             self.terms,
             self.costs,
-            self._post_work if driver is post_step_blocks else self._post_work[0],
         )
 
     # --- measurements, observations, truth ---------------------------------------------------
