@@ -207,6 +207,13 @@ def _angles(x: np.ndarray, trig: np.ndarray) -> None:
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
+def _turn(s0: float, c0: float, sin_d: float, cos_d: float) -> tuple[float, float]:
+    """(sin, cos) of a0 + d from s0 = sin a0, c0 = cos a0 and sin d, cos d (the angle-addition
+    formulas): how the kernel advances an angle or a phasor without calling sin and cos."""
+    return s0 * cos_d + c0 * sin_d, c0 * cos_d - s0 * sin_d
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _rotate(s0: float, c0: float, a0: float, a: float) -> tuple[float, float]:
     """(sin a, cos a) from s0 = sin a0 and c0 = cos a0 by the angle-addition formulas, for the
     small step d = a − a0 of an RK4 stage: sin d and cos d from their Taylor series, exact to
@@ -217,7 +224,7 @@ def _rotate(s0: float, c0: float, a0: float, a: float) -> tuple[float, float]:
     d2 = d * d
     sin_d = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
     cos_d = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
-    return s0 * cos_d + c0 * sin_d, c0 * cos_d - s0 * sin_d
+    return _turn(s0, c0, sin_d, cos_d)
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -519,11 +526,8 @@ def _base_motion(
     for m in range(out.shape[0]):
         heave_acc = 0.0
         for k in range(n):
-            sk = s[k]
-            ck = c[k]
-            heave_acc += coef[k] * sk
-            s[k] = sk * cd[k] + ck * sd[k]
-            c[k] = ck * cd[k] - sk * sd[k]
+            heave_acc += coef[k] * s[k]
+            s[k], c[k] = _turn(s[k], c[k], sd[k], cd[k])
         out[m, BASE_HEAVE_ACC] = heave_acc
         for col in range(N_BASE):
             if col != BASE_HEAVE_ACC:
@@ -539,7 +543,7 @@ def _base_motion(
             surge_coef = -a * w * w
             for m in range(out.shape[0]):
                 out[m, BASE_SURGE_ACC] += surge_coef * sin_k
-                sin_k, cos_k = sin_k * cd_k + cos_k * sd_k, cos_k * cd_k - sin_k * sd_k
+                sin_k, cos_k = _turn(sin_k, cos_k, sd_k, cd_k)
         a = surge_pitch[2, k]
         if a != 0.0:
             sin_k = math.sin(w * t0 + surge_pitch[3, k])
@@ -548,7 +552,7 @@ def _base_motion(
                 out[m, BASE_PITCH] += a * sin_k
                 out[m, BASE_PITCH_RATE] += a * w * cos_k
                 out[m, BASE_PITCH_ACC] -= a * w * w * sin_k
-                sin_k, cos_k = sin_k * cd_k + cos_k * sd_k, cos_k * cd_k - sin_k * sd_k
+                sin_k, cos_k = _turn(sin_k, cos_k, sd_k, cd_k)
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
