@@ -21,7 +21,9 @@ random actions; numba's threads on every core unless ``NUMBA_NUM_THREADS`` says 
 
 Part 4, a profile of one single-env step of each tier: the physics kernel alone, the fused
 compiled call around it, the step's return (observation, scalars, info dict), the rest of the
-env's step and Gymnasium's wrappers (µs and share).
+env's step and Gymnasium's wrappers (µs and share); and of one step of the hydraulic
+``make_vec`` batch: its threaded kernel alone against the whole step (wall time, ms), with the
+step time that 150 000 env-steps/s would need.
 
 The machine's load (1-minute average, before and after), its core count and the thread
 settings are printed with the tables. Figures are medians over repeats.
@@ -315,6 +317,52 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
     print(f"{'total (gym.make step)':<48} {total:>7.2f}")
 
 
+def batch_profile(n: int, steps: int, rounds: int) -> None:
+    """Part 4, batch: one step of the hydraulic ``make_vec`` batch of scenario C (``n`` rows,
+    random actions) against its threaded physics kernel alone (``CraneBatch.advance_kernel`` on
+    the env's own arrays), wall time (the kernel runs on numba's threads), rounds alternated,
+    medians; the rest is the fused call's bookkeeping, the post-step and the infos."""
+    env = gym.make_vec(
+        "HeaveCrane-ScenarioC-v0", num_envs=n, vectorization_mode="vector_entry_point"
+    )
+    task = env.unwrapped.task  # type: ignore[attr-defined]
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.2, 0.2, (steps, n, 2)).astype(np.float32)
+
+    def loop(call: Callable[[int], Any]) -> Callable[[], float]:
+        def run() -> float:
+            env.reset(seed=0)
+            start = time.perf_counter()
+            for k in range(steps):
+                call(k)
+            return (time.perf_counter() - start) / steps
+
+        return run
+
+    parts = {
+        "step": loop(lambda k: env.step(actions[k])),
+        "kernel": loop(lambda k: task.batch.advance_kernel(task.kernel_mode)),
+    }
+    for run in parts.values():  # compile, warm caches
+        run()
+    samples: dict[str, list[float]] = {label: [] for label in parts}
+    for _ in range(rounds):
+        for label, run in parts.items():
+            samples[label].append(run())
+    env.close()
+    step, kernel = (statistics.median(samples[label]) * 1e3 for label in ("step", "kernel"))
+    header = f"{f'one make_vec step, hydraulic, N = {n}':<48} {'ms':>7} {'share':>7}"
+    print(header)
+    print("-" * len(header))
+    print(f"{'threaded physics kernel':<48} {kernel:>7.3f} {kernel / step:>6.0%}")
+    print(
+        f"{'the rest (fused call, post-step, infos)':<48} {step - kernel:>7.3f} "
+        f"{(step - kernel) / step:>6.0%}"
+    )
+    print(f"{'total':<48} {step:>7.3f}   ({n / step * 1e3:.0f} env-steps/s)")
+    print(f"{'a step at 150 000 env-steps/s':<48} {n / 150.0:>7.3f}")
+
+
 def _machine() -> str:
     threads = {v: os.environ.get(v, "unset") for v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
     return f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} (1-min average), " + ", ".join(
@@ -351,6 +399,8 @@ def main() -> None:
         for model in ("hydraulic", "kinematic"):
             step_profile(model, steps=1000, rounds=repeats)
             print()
+        batch_profile(args.vector_n, steps=max(20, 40000 // args.vector_n), rounds=repeats)
+        print()
     print(f"machine at the end: {_machine()}")
 
 
