@@ -246,6 +246,19 @@ def kernel_table(repeats: int, physics_rate: float | None) -> None:
                 )
 
 
+def _alternated_medians(parts: dict[str, Callable[[], float]], rounds: int) -> dict[str, float]:
+    """Median of each timing function in ``parts`` (each returns seconds per step) over
+    ``rounds`` rounds, the parts alternated within each round, after one warm-up call each
+    (compilation, caches)."""
+    for run in parts.values():
+        run()
+    samples: dict[str, list[float]] = {label: [] for label in parts}
+    for _ in range(rounds):
+        for label, run in parts.items():
+            samples[label].append(run())
+    return {label: statistics.median(values) for label, values in samples.items()}
+
+
 def step_profile(model: str, steps: int, rounds: int) -> None:
     """Part 4: where one step of ``gym.make("HeaveCrane-ScenarioC-v0", model=model)`` (zero
     actions) goes: the physics kernel alone (``kernel.advance`` on the env's own arrays), the
@@ -287,13 +300,7 @@ def step_profile(model: str, steps: int, rounds: int) -> None:
         "CraneTask.advance (fused call)": loop(lambda: task.advance(action)),
         "kernel.advance alone": loop(physics),
     }
-    for run in parts.values():  # compile, warm caches
-        run()
-    samples: dict[str, list[float]] = {label: [] for label in parts}
-    for _ in range(rounds):
-        for label, run in parts.items():
-            samples[label].append(run())
-    us = {label: statistics.median(values) * 1e6 for label, values in samples.items()}
+    us = {label: seconds * 1e6 for label, seconds in _alternated_medians(parts, rounds).items()}
     # steps ends no episode (scenario C runs 1500 steps), so each loop times steps alone
     rows = (
         ("physics kernel", us["kernel.advance alone"]),
@@ -343,14 +350,9 @@ def batch_profile(n: int, steps: int, rounds: int) -> None:
         "step": loop(lambda k: env.step(actions[k])),
         "kernel": loop(lambda k: task.batch.advance_kernel(task.kernel_mode)),
     }
-    for run in parts.values():  # compile, warm caches
-        run()
-    samples: dict[str, list[float]] = {label: [] for label in parts}
-    for _ in range(rounds):
-        for label, run in parts.items():
-            samples[label].append(run())
+    medians = _alternated_medians(parts, rounds)
     env.close()
-    step, kernel = (statistics.median(samples[label]) * 1e3 for label in ("step", "kernel"))
+    step, kernel = medians["step"] * 1e3, medians["kernel"] * 1e3
     header = f"{f'one make_vec step, hydraulic, N = {n}':<48} {'ms':>7} {'share':>7}"
     print(header)
     print("-" * len(header))
