@@ -198,12 +198,13 @@ SERIES_ANGLE = 0.03
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _angles(x: np.ndarray, trig: np.ndarray) -> None:
     """sin and cos of the angles q1, q2, q4 of state ``x`` into ``trig`` (:data:`N_TRIG`)."""
-    trig[0] = math.sin(x[0])
-    trig[1] = math.cos(x[0])
-    trig[2] = math.sin(x[1])
-    trig[3] = math.cos(x[1])
-    trig[4] = math.sin(x[3])
-    trig[5] = math.cos(x[3])
+    # the angles read once, before any store to ``trig``: each sin and cos of one value
+    # then compile to one sincos call (glibc's gives the bits of sin and of cos)
+    q1, q2, q4 = x[0], x[1], x[3]
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s2, c2 = math.sin(q2), math.cos(q2)
+    s4, c4 = math.sin(q4), math.cos(q4)
+    trig[0], trig[1], trig[2], trig[3], trig[4], trig[5] = s1, c1, s2, c2, s4, c4
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -237,7 +238,9 @@ def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.nda
     trig[4], trig[5] = _rotate(trig0[4], trig0[5], x[3], xs[3])
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
+# Inlined into _advance_row, as are the other per-sub-step functions: a call passes each of its
+# arrays as seven words and spills the caller's registers, about 5 % of a control step.
+@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT, **IEEE_DIVISION)
 def _hydraulic_rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -281,21 +284,33 @@ def _hydraulic_rates(
     wv = p[P_WV]
     zv = p[P_ZV]
     power = 0.0
+    # the three pistons' geometry, velocities and bristle relaxation rates first, side by
+    # side: each is a long dependent chain (square root, divisions, exp) that the CPU can
+    # then overlap with the others'
+    pos0, arm0 = cylinder_geometry_trig(p, 0, x[0], s1, c1)
+    pos1, arm1 = cylinder_geometry_trig(p, 1, x[1], s2, c2)
+    pos2, arm2 = cylinder_geometry(p, 2, x[2])
+    vel0 = arm0 * x[S_QD]
+    vel1 = arm1 * x[S_QD + 1]
+    vel2 = arm2 * x[S_QD + 2]
+    rate0 = rate1 = rate2 = 0.0
+    if split_bristles:
+        rate0 = bristle_relaxation_rate(p, 0, vel0)
+        rate1 = bristle_relaxation_rate(p, 1, vel1)
+        rate2 = bristle_relaxation_rate(p, 2, vel2)
     for j in range(3):
         if j == 0:
-            pos, arm = cylinder_geometry_trig(p, 0, x[0], s1, c1)
+            pos, arm, vel, rate = pos0, arm0, vel0, rate0
         elif j == 1:
-            pos, arm = cylinder_geometry_trig(p, 1, x[1], s2, c2)
+            pos, arm, vel, rate = pos1, arm1, vel1, rate1
         else:
-            pos, arm = cylinder_geometry(p, 2, x[2])
-        vel = arm * x[S_QD + j]
+            pos, arm, vel, rate = pos2, arm2, vel2, rate2
         p_a = x[S_PA + j]
         p_b = x[S_PB + j]
         q_a, q_b, q_s = valve_flows(p, j, x[S_U + j], p_a, p_b)
         z = x[S_Z + j]
         if split_bristles:
             # ż at the stage's own velocity
-            rate = bristle_relaxation_rate(p, j, vel)
             if first_stage:
                 relax[j] = rate
             zd = vel - rate * z
@@ -360,7 +375,7 @@ def _kinematic_actuators(
     return power
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
 def _kinematic_rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -555,7 +570,7 @@ def _base_motion(
                 sin_k, cos_k = _turn(sin_k, cos_k, sd_k, cd_k)
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
 def _substep_command(
     p: np.ndarray,
     nominal: np.ndarray,
@@ -574,6 +589,7 @@ def _substep_command(
     key: np.uint64,
     counter: np.int64,
     noise_on: bool,
+    meas_trig: np.ndarray,
 ) -> bool:
     """Spool commands ``cmd`` the valves receive at this sub-step; True if the drive's command
     was saturated.
@@ -601,9 +617,16 @@ def _substep_command(
                 meas[j] = x[j]
                 meas[3 + j] = x[S_QD + j]
                 meas[6 + j] = x[S_PA + j]
-        # one sin/cos pair per measured angle serves the Jacobian and the cylinder geometry
-        s1, c1 = math.sin(meas[0]), math.cos(meas[0])
-        s2, c2 = math.sin(meas[1]), math.cos(meas[1])
+        # one sin/cos pair per measured angle serves the Jacobian and the cylinder geometry;
+        # ``meas_trig`` keeps each angle with its pair, reused while the encoder's count holds
+        for j in range(2):
+            held = meas_trig[3 * j]  # NaN at a period's start: no match
+            if meas[j] != held or math.copysign(1.0, meas[j]) != math.copysign(1.0, held):
+                meas_trig[3 * j] = meas[j]
+                meas_trig[3 * j + 1] = math.sin(meas[j])
+                meas_trig[3 * j + 2] = math.cos(meas[j])
+        s1, c1 = meas_trig[1], meas_trig[2]
+        s2, c2 = meas_trig[4], meas_trig[5]
         if mode == MODE_TOOLPOINT_VELOCITY:
             resolve_redundancy_trig(
                 nominal, gains, meas, s1, c1, s2, c2, command[0], command[1], pinv, qd_ref
@@ -641,7 +664,7 @@ def _apply_valve_memory(p: np.ndarray, x: np.ndarray, cmd: np.ndarray) -> None:
         cmd[j] = u
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
 def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
     """Enforce hard bounds after a sub-step; return (end-stop contact, relief reached).
 
@@ -725,11 +748,12 @@ def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
 def scratch_size(n_sub: int, n_components: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
     for a base motion of ``n_components`` frequencies."""
-    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + (2 * n_sub + 4) * N_BASE + 9 + 12
+    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + 6 + (2 * n_sub + 4) * N_BASE + 9 + 12
     return base + 2 * N_TRIG + 5 * n_components
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+# IEEE_DIVISION: the divisions of the inlined _hydraulic_rates keep their IEEE semantics
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
 def _advance_row(
     x: np.ndarray,
     servo_state: np.ndarray,
@@ -770,7 +794,8 @@ def _advance_row(
     qd_ref = scratch[at + 36 : at + 39]
     cmd = scratch[at + 39 : at + 42]
     meas = scratch[at + 42 : at + 51]
-    at += 51
+    meas_trig = scratch[at + 51 : at + 57]  # the measured q1, q2, each with its sin and cos
+    at += 57
     n_motion = 2 * n_sub + 1
     # the base motion every half sub-step
     motion = scratch[at : at + n_motion * N_BASE].reshape((n_motion, N_BASE))
@@ -805,6 +830,7 @@ def _advance_row(
     end = spool_transition(p[P_WV], p[P_ZV], dt)
     for c in range(diag.shape[0]):
         diag[c] = 0.0
+    meas_trig[0] = meas_trig[3] = math.nan
     _base_motion(heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion, motion_work)
     n_contact = 0
     n_relief = 0
@@ -816,7 +842,7 @@ def _advance_row(
             backup[c] = x[c]
         if _substep_command(
             p, nominal, gains, x, command, mode, servo_state, dt, pinv, qd_ref, cmd, sense,
-            meas, filter_gain, key, first_step + sub, noise_on,
+            meas, filter_gain, key, first_step + sub, noise_on, meas_trig,
         ):  # fmt: skip
             n_saturated += 1
         _apply_valve_memory(p, x, cmd)
