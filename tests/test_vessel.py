@@ -95,9 +95,12 @@ def test_kernel_base_motion_is_the_analytic_motion() -> None:
     batch.set_base_motion(0, motion)
     t0, half, n = 13.37, 5e-4, 41
     out = np.empty((n, N_BASE))
-    work = np.empty(5 * batch.heave_amp.shape[1])  # 5 floats per component
-    kernel._base_motion(batch.heave_amp[0], batch.heave_omega[0], batch.heave_phase[0],
-                        batch.surge_pitch[0], t0, half, out, work)  # fmt: skip
+    work = np.empty(kernel.base_motion_work(n, batch.heave_amp.shape[1]))
+    motion_args = (batch.heave_amp[0], batch.heave_omega[0], batch.heave_phase[0],
+                   batch.surge_pitch[0], t0, half, out)  # fmt: skip
+    with pytest.raises(ValueError, match="base_motion_work"):  # a short work space is refused
+        kernel._base_motion(*motion_args, work[:-1])
+    kernel._base_motion(*motion_args, work)
     t = t0 + half * np.arange(n)
     _, _, xdd = platform.evaluate(motion.surge, t)
     _, _, zdd = platform.evaluate(motion.heave, t)

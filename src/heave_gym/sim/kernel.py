@@ -520,30 +520,56 @@ def _base_motion(
     t0 + m·half for m = 0..len(out)−1, by rotating each component's phasor instead of calling
     sin at every sub-step. Heave z = Σ amp sin(ω t + phase); surge and pitch share the
     frequencies ω: ``surge_pitch`` rows are the surge amplitudes (m) and phases (rad), then the
-    pitch amplitudes (rad) and phases (rad). ``work`` holds 5 floats per component.
+    pitch amplitudes (rad) and phases (rad). ``work`` holds :func:`base_motion_work` floats.
 
     The heave's phasors turn all components at once per row, in one loop over the components
-    (a sea state has 64); with IEEE arithmetic (:mod:`heave_gym.model._jit`) the sums run in
-    component order."""
+    (a sea state has 64), into a table of every row's sines; each row's heave acceleration then
+    sums its components in component order (IEEE arithmetic, :mod:`heave_gym.model._jit`),
+    four rows side by side so that their sums' additions overlap."""
     n = amp.shape[0]
+    rows = out.shape[0]
+    if work.shape[0] < base_motion_work(rows, n):
+        raise ValueError("_base_motion: work must hold base_motion_work(len(out), K) floats")
     s = work[0:n]  # sin and cos of each component's phase at the current row
     c = work[n : 2 * n]
     sd = work[2 * n : 3 * n]  # and of the phase's turn over half a sub-step
     cd = work[3 * n : 4 * n]
     coef = work[4 * n : 5 * n]  # −a ω²: z̈ = Σ coef sin(ω t + φ)
+    table = work[5 * n : 5 * n + rows * n]  # row m's sines at m * n .. m * n + n − 1
     for k in range(n):
         w = omega[k]
-        sd[k] = math.sin(w * half)
-        cd[k] = math.cos(w * half)
-        s[k] = math.sin(w * t0 + phase[k])
-        c[k] = math.cos(w * t0 + phase[k])
+        turn = w * half
+        angle = w * t0 + phase[k]
+        # each angle's sin and cos from one sincos call (locals, not the arrays, between them)
+        sin_turn, cos_turn = math.sin(turn), math.cos(turn)
+        sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+        sd[k], cd[k], s[k], c[k] = sin_turn, cos_turn, sin_angle, cos_angle
         coef[k] = -amp[k] * w * w
-    for m in range(out.shape[0]):
-        heave_acc = 0.0
+    for m in range(rows):
         for k in range(n):
-            heave_acc += coef[k] * s[k]
+            table[m * n + k] = s[k]
             s[k], c[k] = _turn(s[k], c[k], sd[k], cd[k])
-        out[m, BASE_HEAVE_ACC] = heave_acc
+    m = 0
+    while m < rows:
+        if m + 4 <= rows:
+            acc0 = acc1 = acc2 = acc3 = 0.0
+            for k in range(n):
+                acc0 += coef[k] * table[m * n + k]
+                acc1 += coef[k] * table[(m + 1) * n + k]
+                acc2 += coef[k] * table[(m + 2) * n + k]
+                acc3 += coef[k] * table[(m + 3) * n + k]
+            out[m, BASE_HEAVE_ACC] = acc0
+            out[m + 1, BASE_HEAVE_ACC] = acc1
+            out[m + 2, BASE_HEAVE_ACC] = acc2
+            out[m + 3, BASE_HEAVE_ACC] = acc3
+            m += 4
+        else:
+            acc0 = 0.0
+            for k in range(n):
+                acc0 += coef[k] * table[m * n + k]
+            out[m, BASE_HEAVE_ACC] = acc0
+            m += 1
+    for m in range(rows):
         for col in range(N_BASE):
             if col != BASE_HEAVE_ACC:
                 out[m, col] = 0.0
@@ -553,21 +579,28 @@ def _base_motion(
         cd_k = cd[k]
         a = surge_pitch[0, k]
         if a != 0.0:
-            sin_k = math.sin(w * t0 + surge_pitch[1, k])
-            cos_k = math.cos(w * t0 + surge_pitch[1, k])
+            angle = w * t0 + surge_pitch[1, k]
+            sin_k, cos_k = math.sin(angle), math.cos(angle)
             surge_coef = -a * w * w
-            for m in range(out.shape[0]):
+            for m in range(rows):
                 out[m, BASE_SURGE_ACC] += surge_coef * sin_k
                 sin_k, cos_k = _turn(sin_k, cos_k, sd_k, cd_k)
         a = surge_pitch[2, k]
         if a != 0.0:
-            sin_k = math.sin(w * t0 + surge_pitch[3, k])
-            cos_k = math.cos(w * t0 + surge_pitch[3, k])
-            for m in range(out.shape[0]):
+            angle = w * t0 + surge_pitch[3, k]
+            sin_k, cos_k = math.sin(angle), math.cos(angle)
+            for m in range(rows):
                 out[m, BASE_PITCH] += a * sin_k
                 out[m, BASE_PITCH_RATE] += a * w * cos_k
                 out[m, BASE_PITCH_ACC] -= a * w * w * sin_k
                 sin_k, cos_k = _turn(sin_k, cos_k, sd_k, cd_k)
+
+
+@njit(cache=True, inline="always")
+def base_motion_work(rows: int, n_components: int) -> int:
+    """Floats of :func:`_base_motion`'s work space for ``rows`` instants (a control period of
+    n sub-steps has 2 n + 1) and ``n_components`` frequencies."""
+    return (5 + rows) * n_components
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
@@ -749,7 +782,7 @@ def scratch_size(n_sub: int, n_components: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
     for a base motion of ``n_components`` frequencies."""
     base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + 6 + (2 * n_sub + 4) * N_BASE + 9 + 12
-    return base + 2 * N_TRIG + 5 * n_components
+    return base + 2 * N_TRIG + base_motion_work(2 * n_sub + 1, n_components)
 
 
 # IEEE_DIVISION: the divisions of the inlined _hydraulic_rates keep their IEEE semantics
@@ -815,8 +848,8 @@ def _advance_row(
     trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
     trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
     at += 2 * N_TRIG
-    motion_work = scratch[at : at + 5 * heave_amp.shape[0]]  # _base_motion's
-    at += 5 * heave_amp.shape[0]
+    motion_work = scratch[at : at + base_motion_work(n_motion, heave_amp.shape[0])]
+    at += base_motion_work(n_motion, heave_amp.shape[0])
     if at != scratch.shape[0]:  # the layout above and scratch_size must agree
         raise ValueError("_advance_row: scratch must hold scratch_size(n_sub, K) floats")
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
