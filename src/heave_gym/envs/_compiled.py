@@ -39,6 +39,7 @@ from heave_gym.sim.kernel import (
     D_SUPPLY_ENERGY,
     PARALLEL_BLOCKS,
     advance,
+    block_rows,
     joint_rates_exceed,
 )
 
@@ -352,10 +353,8 @@ def post_step_blocks(rows: np.ndarray, work: np.ndarray, *fields: Any) -> None:
     (its arguments after ``work``; rows are independent, so the bits are the same), with row b
     of ``work`` ((PARALLEL_BLOCKS, :func:`post_step_work`)) for block b's scratch. Called from
     Python by the vector env's threaded branch, like ``kernel.advance_parallel``."""
-    n_blocks = min(PARALLEL_BLOCKS, rows.shape[0])
-    for b in prange(n_blocks):
-        lo = b * rows.shape[0] // n_blocks
-        hi = (b + 1) * rows.shape[0] // n_blocks
+    for b in prange(min(PARALLEL_BLOCKS, rows.shape[0])):
+        lo, hi = block_rows(b, rows.shape[0])
         post_step(rows[lo:hi], work[b], *fields)
 
 

@@ -1054,6 +1054,14 @@ post_step_blocks``) hand to the threads (a constant: asking numba for its thread
 a compiled function would keep it out of the cache)."""
 
 
+@njit(cache=True, inline="always")
+def block_rows(block: int, n: int) -> tuple[int, int]:
+    """Rows ``lo .. hi − 1`` of block ``block`` when the threaded drivers split ``n`` rows into
+    ``min(PARALLEL_BLOCKS, n)`` blocks."""
+    n_blocks = min(PARALLEL_BLOCKS, n)
+    return block * n // n_blocks, (block + 1) * n // n_blocks
+
+
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def advance_parallel(
     state: np.ndarray,
@@ -1080,10 +1088,10 @@ def advance_parallel(
     # serial driver's bits. They share PARALLEL_BLOCKS blocks of rows, one scratch per block.
     size = scratch_size(n_sub, heave_amp.shape[1])
     n = state.shape[0]
-    n_blocks = min(PARALLEL_BLOCKS, n)
-    for b in prange(n_blocks):
+    for b in prange(min(PARALLEL_BLOCKS, n)):
         scratch = np.empty(size)
-        for i in range(b * n // n_blocks, (b + 1) * n // n_blocks):
+        lo, hi = block_rows(b, n)
+        for i in range(lo, hi):
             _advance_row(
                 state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i],
                 heave_omega[i], heave_phase[i], surge_pitch[i], command[i], mode, tier, t0[i],
