@@ -98,10 +98,12 @@ __all__ = [
     "column_units",
     "delay_split",
     "delayed_command",
+    "delayed_command_split",
     "delayed_state",
     "draw_imu_bias",
     "draw_key",
     "inner_measure",
+    "inner_measure_split",
     "measure",
     "measure_batch",
     "measure_row",
@@ -690,10 +692,18 @@ def sense_push(sense: np.ndarray, x: np.ndarray) -> None:
 def delayed_command(p: np.ndarray, sense: np.ndarray, dt: float, cmd: np.ndarray) -> None:
     """Store the drive's spool commands ``cmd`` (3) in the newest slot and replace them, in
     place, by those the valves receive now, ``valve_command_latency`` earlier."""
+    k, f = delay_split(p[P_LAT_VALVE], dt)
+    delayed_command_split(sense, k, f, cmd)
+
+
+@njit(cache=True, inline="always")
+def delayed_command_split(sense: np.ndarray, k: int, f: float, cmd: np.ndarray) -> None:
+    """:func:`delayed_command` for the valve latency already split into ``k`` whole physics
+    steps and the fraction ``f`` (:func:`delay_split`): the kernel splits each latency once
+    per control period instead of at every sub-step."""
     head = SN_RING + int(sense[SN_HEAD]) * N_RING_CH
     for j in range(3):
         sense[head + RC_CMD + j] = cmd[j]
-    k, f = delay_split(p[P_LAT_VALVE], dt)
     for j in range(3):
         cmd[j] = _ring_read(sense, k, f, RC_CMD + j)
 
@@ -721,6 +731,27 @@ def inner_measure(
     """
     kq, fq = delay_split(p[P_LAT_ENCODER], dt)
     kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
+    inner_measure_split(p, sense, dt, kq, fq, kp, fp, gain, key, counter, noise_on, out)
+
+
+@njit(cache=True, inline="always")
+def inner_measure_split(
+    p: np.ndarray,
+    sense: np.ndarray,
+    dt: float,
+    kq: int,
+    fq: float,
+    kp: int,
+    fp: float,
+    gain: float,
+    key: np.uint64,
+    counter: np.int64,
+    noise_on: bool,
+    out: np.ndarray,
+) -> None:
+    """:func:`inner_measure` for the encoder and pressure latencies already split into whole
+    physics steps and fractions, ``kq, fq`` and ``kp, fp`` (:func:`delay_split`): the kernel
+    splits each latency once per control period instead of at every sub-step."""
     for j in range(3):
         res = p[P_RES_TRANSDUCER] if j == 2 else p[P_RES_ENCODER]
         q = _quantise(_ring_read(sense, kq, fq, RC_Q + j), res)
