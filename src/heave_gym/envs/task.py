@@ -83,33 +83,38 @@ def _info_builder_source(batch: bool) -> str:
 
     ``_info_dict(values, row)``: the single env's info of one row of info values; ``values``
     is the row's ``tolist()``, ``row`` the row itself (a copy the caller does not change: the
-    truth arrays are views of it). With ``batch``, ``_batch_info_dict(columns)``: the vector
-    env's arrays over rows from ``columns``, the transposed rows of info values (a copy the
-    caller does not change: the arrays are views of it), without the ``"_key"`` masks."""
+    truth arrays are views of it). With ``batch``, ``_batch_info_dict(columns, mask)``: the
+    vector env's arrays over rows from ``columns``, the transposed rows of info values (a copy
+    the caller does not change: the arrays are views of it), each key, nested ones too, with
+    Gymnasium's ``"_key"`` mask ``mask``."""
     # how one value and one array of ``width`` values are read at column ``k``
     scalar, vector = (
         ("columns[{k}]", "columns[{k}:{end}].T") if batch else ("values[{k}]", "row[{k}:{end}]")
     )
+
+    def entry(name: str, value: str) -> str:  # with its mask for the vector env
+        return f"{name!r}: {value}" + (f", '_{name}': mask" if batch else "")
+
     entries = [
-        f"{name!r}: " + (scalar.format(k=k) if width == 1 else vector.format(k=k, end=k + width))
+        entry(name, scalar.format(k=k) if width == 1 else vector.format(k=k, end=k + width))
         for name, k, width in _TRUTH_SPANS
     ]
     terms = ", ".join(
-        f"{name!r}: {scalar.format(k=_TERMS_AT + k)}" for k, name in enumerate(REWARD_NAMES)
+        entry(name, scalar.format(k=_TERMS_AT + k)) for k, name in enumerate(REWARD_NAMES)
     )
     costs = ", ".join(
-        f"{name!r}: {scalar.format(k=_COSTS_AT + k)}" for k, name in enumerate(COST_NAMES)
+        entry(name, scalar.format(k=_COSTS_AT + k)) for k, name in enumerate(COST_NAMES)
     )
     count = scalar.format(k=_CLIPPED_AT + 1)
     entries += [
-        f"'reward_terms': {{{terms}}}",
-        f"'cost': {scalar.format(k=_COST_AT)}",
-        f"'cost_terms': {{{costs}}}",
-        f"'action_clipped': {scalar.format(k=_CLIPPED_AT)} != 0.0",
-        f"'n_actions_clipped': {f'{count}.astype(np.int64)' if batch else f'int({count})'}",
-        f"'supply_energy': {scalar.format(k=_N_INFO - 1)}",
+        entry("reward_terms", f"{{{terms}}}"),
+        entry("cost", scalar.format(k=_COST_AT)),
+        entry("cost_terms", f"{{{costs}}}"),
+        entry("action_clipped", f"{scalar.format(k=_CLIPPED_AT)} != 0.0"),
+        entry("n_actions_clipped", f"{count}.astype(np.int64)" if batch else f"int({count})"),
+        entry("supply_energy", scalar.format(k=_N_INFO - 1)),
     ]
-    head = "def _batch_info_dict(columns):" if batch else "def _info_dict(values, row):"
+    head = "def _batch_info_dict(columns, mask):" if batch else "def _info_dict(values, row):"
     return head + "\n    return {" + ", ".join(entries) + "}\n"
 
 
@@ -122,8 +127,8 @@ the truth fields in the order of ``layouts.TRUTH``, then ``reward_terms``, ``cos
 ``cost_terms``, ``action_clipped``, ``n_actions_clipped`` and ``supply_energy``
 (:func:`_info_builder_source`)."""
 _batch_info_dict = _namespace["_batch_info_dict"]
-"""The vector env's infos without their masks, of rows of info values ``values``:
-``_batch_info_dict(values.T.copy())``, the keys of :data:`_info_dict` with arrays over rows."""
+"""The vector env's infos of rows of info values ``values``: ``_batch_info_dict(values.T.copy(),
+mask)``, the keys of :data:`_info_dict` with arrays over rows, each with its ``"_key"`` mask."""
 
 
 _FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -521,8 +526,8 @@ class CraneTask:
 
     def step_checked(self, action: object) -> dict[str, Any]:
         """:meth:`step` as separate calls (the action checks, ``CraneBatch.step``, post_step,
-        step_outcome): the reference the fused step is tested against (tests/test_step_path.py).
-        """
+        step_outcome, the rows of info values): the reference the fused step is tested against
+        (tests/test_step_path.py)."""
         self._require_started()
         fast = self._fast_command(action)
         if fast is None:
@@ -556,6 +561,8 @@ class CraneTask:
         )  # fmt: skip
         result["action_clipped"] = was_clipped
         result["supply_energy"] = diag[:, kernel.D_SUPPLY_ENERGY].copy()
+        # the rows of info values, as the fused step's finish_step writes them
+        self._info[:] = self._info_values(slice(None), was_clipped, result["supply_energy"])
         return result
 
     def _post_step(
@@ -662,23 +669,27 @@ class CraneTask:
         """The vector env's ``infos``: the same keys as :meth:`row_info`, arrays over rows,
         each with Gymnasium's boolean ``"_key"`` mask.
 
-        ``result`` is the return of :meth:`step` (None after a reset: zero supply energy, no
-        clipped actions). With randomisation on, ``infos["randomized"]`` holds the drawn
-        parameters of the rows that started an episode in this call (``reset_rows``, all rows
-        when ``result`` is None), its masks True for those rows only.
+        ``result`` is the return of the last :meth:`step` (None after a reset: zero supply
+        energy, no clipped actions): the rows of info values that step wrote (``_info``), where
+        the rows ``reset_rows`` that were reset since are read afresh, with ``result``'s clipped
+        flags and supply energies. With randomisation on, ``infos["randomized"]`` holds the
+        drawn parameters of the rows that started an episode in this call (``reset_rows``, all
+        rows when ``result`` is None), its masks True for those rows only.
         """
         n = self.n
         if result is None:
-            clipped, energy = np.zeros(n, dtype=bool), np.zeros(n)
+            columns = self._info_values(slice(None), np.zeros(n, dtype=bool), np.zeros(n)).T
         else:
-            clipped, energy = result["action_clipped"], result["supply_energy"]
-        values = self._info_values(slice(None), clipped, energy)
-        infos = _batch_info_dict(values.T.copy())  # its arrays are views of this (n_info, N)
+            columns = self._info.T.copy()
+            if reset_rows is not None and reset_rows.size:
+                columns[:, reset_rows] = self._info_values(
+                    reset_rows,
+                    result["action_clipped"][reset_rows],
+                    result["supply_energy"][reset_rows],
+                ).T
         mask = np.ones(n, dtype=bool)
-        for key in list(infos):
-            if isinstance(infos[key], dict):
-                infos[key].update({f"_{name}": mask for name in list(infos[key])})
-            infos[f"_{key}"] = mask
+        # its arrays are views of ``columns`` (n_info, N), a copy no one else holds
+        infos = _batch_info_dict(np.ascontiguousarray(columns), mask)
         if self.randomization is not None:
             fresh = np.zeros(n, dtype=bool)
             if result is None:

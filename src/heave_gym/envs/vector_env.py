@@ -109,10 +109,8 @@ class HeaveCraneVectorEnv(VectorEnv):
             actions = np.array(actions, dtype=np.float64, copy=True)
             if actions.shape == (self.num_envs, self.task.action_dim):
                 actions[restart] = 0.0
-        result = self.task.step(actions)
-        rewards = result["reward"].astype(np.float64)
-        terminated = result["terminated"].copy()
-        truncated = result["truncated"].copy()
+        result = self.task.step(actions)  # new arrays: ours to change and return
+        rewards, terminated, truncated = result["reward"], result["terminated"], result["truncated"]
         if restart.size:
             for row in restart:
                 # reset_row zeroes this row's reward and cost terms, so infos report zeros
