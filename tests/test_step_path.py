@@ -17,6 +17,7 @@ import pytest
 import heave_gym  # noqa: F401  (registers the ids)
 from _compare import assert_identical
 from heave_gym.envs import HeaveCraneEnv, HeaveCraneVectorEnv
+from heave_gym.envs import task as task_module
 from heave_gym.envs.layouts import COST_TERMS, REWARD_TERMS, TRUTH, T
 from heave_gym.envs.task import CraneTask
 from heave_gym.model.layout import P_BETA, S_QD
@@ -269,8 +270,8 @@ def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
 
 
 def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A batch of PARALLEL_MIN_ROWS or more with more than one numba thread runs the threaded
-    kernel driver outside the fused call; its steps are the checked path's too."""
+    """A batch of PARALLEL_MIN_ROWS or more with more than one numba thread takes the threaded
+    step (``_compiled.env_step_blocks``); its steps are the checked path's too."""
     from heave_gym.sim import simulator
     from heave_gym.sim.simulator import PARALLEL_MIN_ROWS
 
@@ -282,13 +283,55 @@ def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) ->
     checked = _checked_vector(gym.make_vec("HeaveCrane-ScenarioC-v0", **settings))
     calls = []
     kernel = simulator.kernel
-    monkeypatch.setattr(
+    monkeypatch.setattr(  # the checked twin's threaded kernel
         kernel, "advance_parallel",
-        lambda *args, driver=kernel.advance_parallel: calls.append(1) or driver(*args),
+        lambda *args, driver=kernel.advance_parallel: calls.append("checked") or driver(*args),
+    )  # fmt: skip
+    monkeypatch.setattr(  # the fused env's threaded step
+        task_module, "env_step_blocks",
+        lambda *args, step=task_module.env_step_blocks: calls.append("fused") or step(*args),
     )  # fmt: skip
     assert_identical(fused.reset(seed=8), checked.reset(seed=8), "reset")
     rng = np.random.default_rng(9)
     for step in range(50):
         action = random_action(rng, (n, 2))
         assert_identical(fused.step(action), checked.step(action), f"step {step}", ROUNDING)
-    assert len(calls) == 2 * 50  # both twins, so the fused env took the threaded branch
+    # each twin took its threaded branch at every step
+    assert calls.count("fused") == calls.count("checked") == 50
+
+
+@pytest.mark.parametrize("fault", ["non-finite", "rate bound", "both"])
+def test_threaded_step_raises_the_checked_paths_error(
+    monkeypatch: pytest.MonkeyPatch, fault: str
+) -> None:
+    """The threaded step's blocks each check their rows; the error raised is the checked
+    path's, message for message: a non-finite state anywhere before a joint rate beyond its
+    bound (here in different blocks), and the failing rows' steps are left undone (the other
+    blocks may complete theirs: the episode cannot continue either way)."""
+    from heave_gym.sim import simulator
+    from heave_gym.sim.simulator import PARALLEL_MIN_ROWS
+
+    monkeypatch.setattr(simulator, "get_num_threads", lambda: 2)
+    n = PARALLEL_MIN_ROWS
+    settings = {"num_envs": n, "vectorization_mode": "vector_entry_point",
+                "physics_hz": PHYSICS_HZ, "model": "hydraulic"}  # fmt: skip
+    blown, fast = 1, n - 2  # rows in the first and the last block
+    outcome = []
+    for venv in (gym.make_vec("HeaveCrane-ScenarioA-v0", **settings),
+                 _checked_vector(gym.make_vec("HeaveCrane-ScenarioA-v0", **settings))):  # fmt: skip
+        venv.reset(seed=2)
+        batch = venv.unwrapped.task.batch
+        if fault in ("non-finite", "both"):
+            batch.plant[blown, P_BETA] = 1e13  # oil springs far too stiff for the step
+        if fault in ("rate bound", "both"):
+            batch.state[fast, S_QD + 1] = 300.0  # rad/s: a knuckle beyond its bound
+        with pytest.raises(NonFiniteStateError) as info:
+            for _ in range(10):
+                venv.step(np.full((n, 2), 0.5, np.float32))
+        faulted = [row for row, kind in ((blown, "non-finite"), (fast, "rate bound"))
+                   if fault in (kind, "both")]  # fmt: skip
+        steps = venv.unwrapped.task.steps[faulted].tolist()
+        outcome.append((type(info.value), str(info.value), steps))
+    assert outcome[0] == outcome[1]
+    expected = PhysicalBoundsError if fault == "rate bound" else NonFiniteStateError
+    assert outcome[0][0] is expected

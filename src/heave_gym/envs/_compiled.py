@@ -41,6 +41,7 @@ from heave_gym.sim.kernel import (
     advance,
     block_rows,
     joint_rates_exceed,
+    scratch_size,
 )
 
 REF_HOLD = 0
@@ -346,18 +347,6 @@ def post_step(
         costs[i, K.pendulum_angle] = 1.0 if abs(swing) > cost_angle else 0.0
 
 
-@njit(cache=True, parallel=True)
-def post_step_blocks(rows: np.ndarray, work: np.ndarray, *fields: Any) -> None:
-    """Threaded :func:`post_step`: ``rows`` in :data:`PARALLEL_BLOCKS` blocks that the numba
-    threads share, each block a call of the serial :func:`post_step` on the same ``fields``
-    (its arguments after ``work``; rows are independent, so the bits are the same), with row b
-    of ``work`` ((PARALLEL_BLOCKS, :func:`post_step_work`)) for block b's scratch. Called from
-    Python by the vector env's threaded branch, like ``kernel.advance_parallel``."""
-    for b in prange(min(PARALLEL_BLOCKS, rows.shape[0])):
-        lo, hi = block_rows(b, rows.shape[0])
-        post_step(rows[lo:hi], work[b], *fields)
-
-
 # --- the fused control step -----------------------------------------------------------------
 # What env_step reports (its return value).
 STEP_OK = 0
@@ -427,55 +416,90 @@ def new_step_arrays(
     )  # fmt: skip
 
 
+@njit(cache=True, inline="always")
+def _step_rows(
+    s: StepArrays, lo: int, hi: int, kernel_work: np.ndarray, post_work: np.ndarray
+) -> int:
+    """Rows ``lo .. hi − 1`` of one control step once their command is written; returns a
+    ``STEP_*``. As ``CraneBatch.step``: the kernel (``advance`` on ``kernel_work``, its
+    :func:`~heave_gym.sim.kernel.scratch_size` floats) over one control period, the clock, and
+    the checks for a non-finite state and joint rates beyond their bounds, which return at once
+    and leave the rest of these rows' step undone; then as ``CraneTask.step``: the step
+    counters and :func:`post_step` (on ``post_work``, :func:`post_step_work` floats)."""
+    advance(
+        s.state[lo:hi], s.servo_state[lo:hi], s.plant[lo:hi], s.nominal, s.gains,
+        s.heave_amp[lo:hi], s.heave_omega[lo:hi], s.heave_phase[lo:hi], s.surge_pitch[lo:hi],
+        s.command[lo:hi], s.mode, s.tier, s.time[lo:hi], s.dt, s.n_sub, s.diag[lo:hi],
+        s.sense[lo:hi], s.noise_keys[lo:hi], s.drive_noise, kernel_work,
+    )  # fmt: skip
+    period = s.n_sub * s.dt  # s, as CraneBatch.step advances its clock
+    for i in range(lo, hi):
+        s.time[i] += period
+    for i in range(lo, hi):
+        if s.diag[i, D_NONFINITE] != 0.0:
+            return STEP_NONFINITE
+    if joint_rates_exceed(s.state[lo:hi], s.rate_bound[lo:hi]):
+        return STEP_OUT_OF_BOUNDS
+    for i in range(lo, hi):
+        s.steps[i] += 1
+        s.clipped_actions[i] += s.was_clipped[i]
+    post_step(
+        s.rows[lo:hi], post_work, s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega,
+        s.heave_phase, s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias,
+        s.sensor_vec, s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped,
+        s.previous_action, s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt,
+        s.measurement, s.observation, s.truth, s.terms, s.costs,
+    )  # fmt: skip
+    return STEP_OK
+
+
 @njit(cache=True)
-def env_step(s: StepArrays, action: np.ndarray, clip: bool, serial: bool) -> int:
+def env_step(s: StepArrays, action: np.ndarray, clip: bool) -> int:
     """One control step of every row of a task, in one compiled call; returns a ``STEP_*``.
 
     With ``clip`` the agent's ``action`` ((N, dim) or (dim,) for one row, any real dtype) is
     clipped to [−1, 1] into ``s.clipped`` and scaled into the kernel's ``s.command`` as
     :func:`clip_and_scale` does; without it (the residual mode, whose baseline law runs in
     Python, and the checked path) ``s.clipped``, ``s.was_clipped`` and ``s.command`` are
-    already written and ``action`` is not read. Then, as ``CraneBatch.step``: the serial
-    kernel (``advance``, on ``s.kernel_work``) over one control period, the clock,
-    and the checks for a non-finite state and joint rates beyond their bounds (which return at
-    once, leaving the rest of the step undone, for the caller to raise the batch's error); then
-    as ``CraneTask.step``: the step counters, :func:`post_step` and :func:`finish_step`.
-
-    Without ``serial`` the caller has run ``kernel.advance_parallel`` before this call and
-    runs :func:`post_step_blocks` and :func:`finish_step` after it returns ``STEP_OK`` (a
-    cached function cannot call a threaded one: its cache entry crashes when loaded).
+    already written and ``action`` is not read. Then :func:`_step_rows` of all rows on
+    ``s.kernel_work`` and row 0 of ``s.post_work`` (a failed check returns its status, for
+    the caller to raise the batch's error) and :func:`finish_step`. :func:`env_step_blocks`
+    is its threaded twin.
     """
-    n = s.clipped.shape[0]
     if clip:
         rows = action.ravel().reshape(s.clipped.shape)  # (dim,) for one row; any layout
         if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
             return STEP_BAD_ACTION
-    if serial:
-        advance(
-            s.state, s.servo_state, s.plant, s.nominal, s.gains, s.heave_amp, s.heave_omega,
-            s.heave_phase, s.surge_pitch, s.command, s.mode, s.tier, s.time, s.dt, s.n_sub,
-            s.diag, s.sense, s.noise_keys, s.drive_noise, s.kernel_work,
-        )  # fmt: skip
-    period = s.n_sub * s.dt  # s, as CraneBatch.step advances its clock
-    for i in range(n):
-        s.time[i] += period
-    for i in range(n):
-        if s.diag[i, D_NONFINITE] != 0.0:
-            return STEP_NONFINITE
-    if joint_rates_exceed(s.state, s.rate_bound):
-        return STEP_OUT_OF_BOUNDS
-    for i in range(n):
-        s.steps[i] += 1
-        s.clipped_actions[i] += s.was_clipped[i]
-    if not serial:
-        return STEP_OK
-    post_step(
-        s.rows, s.post_work, s.state, s.plant, s.nominal_plant, s.heave_amp, s.heave_omega,
-        s.heave_phase, s.surge_pitch, s.in_plane, s.time, s.keys, s.steps, s.imu_bias,
-        s.sensor_vec, s.sensor_noise, s.ref, s.center, s.scale, s.bound, s.clipped,
-        s.previous_action, s.weights, s.scales, s.diag, s.cost_angle, s.sense, s.dt,
-        s.measurement, s.observation, s.truth, s.terms, s.costs,
-    )  # fmt: skip
+    status = _step_rows(s, 0, s.clipped.shape[0], s.kernel_work, s.post_work[0])
+    if status != STEP_OK:
+        return status
+    finish_step(s)
+    return STEP_OK
+
+
+@njit(cache=True, parallel=True)
+def env_step_blocks(s: StepArrays) -> int:
+    """Threaded :func:`env_step` without the clip (the caller writes the command first): the
+    rows in :data:`~heave_gym.sim.kernel.PARALLEL_BLOCKS` blocks that the numba threads
+    share, each block :func:`_step_rows` on its own kernel scratch and row of ``s.post_work``,
+    so that a block's post-step reads the states its kernel has just left in the cache. Rows
+    are independent, so the bits are :func:`env_step`'s. A block that fails a check skips its
+    rows' counters and post-step; the other blocks complete theirs (the episode cannot
+    continue either way), and the status is the serial path's: a non-finite state anywhere
+    first, then a joint rate beyond its bound. Called from Python by the vector env's
+    threaded branch (a cached function cannot call a threaded one: its cache entry crashes
+    when loaded)."""
+    n = s.clipped.shape[0]
+    n_blocks = min(PARALLEL_BLOCKS, n)
+    size = scratch_size(s.n_sub, s.heave_amp.shape[1])
+    status = np.empty(n_blocks, dtype=np.int64)
+    for b in prange(n_blocks):
+        lo, hi = block_rows(b, n)
+        status[b] = _step_rows(s, lo, hi, np.empty(size), s.post_work[b])
+    for failure in (STEP_NONFINITE, STEP_OUT_OF_BOUNDS):
+        for b in range(n_blocks):
+            if status[b] == failure:
+                return failure
     finish_step(s)
     return STEP_OK
 
@@ -498,7 +522,6 @@ def env_step_entry(arrays: StepArrays, dtype: np.dtype, ndim: int) -> Any:
     signature = (
         arrays._numba_type_,
         types.Array(_ACTION_TYPES[np.dtype(dtype)], ndim, "C"),
-        types.boolean,
         types.boolean,
     )
     entry = _STEP_ENTRIES.get(signature)

@@ -22,12 +22,11 @@ from heave_gym.envs._compiled import (
     StepArrays,
     clip_and_scale,
     env_step,
+    env_step_blocks,
     env_step_entry,
-    finish_step,
     info_rows,
     new_step_arrays,
     post_step,
-    post_step_blocks,
     post_step_work,
     step_outcome,
 )
@@ -271,7 +270,7 @@ class CraneTask:
         self.truncated = np.zeros(n, dtype=bool)
         self.supply_energy = np.zeros(n)
         self._info = np.zeros((n, _N_INFO))  # each row's info values, by the fused step
-        # post_step's scratch: row 0 for the serial call, a row per block for the threaded one
+        # post_step's scratch: row 0 for the serial step, a row per block for the threaded one
         self._post_work = np.empty(
             (kernel.PARALLEL_BLOCKS, post_step_work(self.observation.shape[1]))
         )
@@ -424,13 +423,9 @@ class CraneTask:
             arrays = self._step_arrays = self._new_step_arrays()
             self._step_entries = {}
             self._first_row = (self.observation[0], self._info[0])
-        if use_threads(self.n):  # the threaded drivers, which a compiled call cannot run
+        if use_threads(self.n):  # the threaded step, which a compiled call cannot run
             self._write_command(action)
-            self.batch.advance_kernel(self.kernel_mode)
-            status = env_step(arrays, self._clipped, False, False)
-            if status == STEP_OK:
-                self._post_step(self._all_rows, self._clipped, self.batch.diag, post_step_blocks)
-                finish_step(arrays)
+            status = env_step_blocks(arrays)
         else:
             status = STEP_BAD_ACTION
             if self.residual_law is None and type(action) is np.ndarray:
@@ -441,12 +436,12 @@ class CraneTask:
                         entry = env_step_entry(arrays, action.dtype, action.ndim)
                         self._step_entries[action.dtype] = entry
                     if entry is not None:
-                        status = entry(arrays, action, True, True)
+                        status = entry(arrays, action, True)
                 elif action.dtype in _FLOAT_DTYPES and action.shape in self._action_shapes:
-                    status = env_step(arrays, action, True, True)
+                    status = env_step(arrays, action, True)
             if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
                 self._write_command(action)
-                status = env_step(arrays, self._clipped, False, True)
+                status = env_step(arrays, self._clipped, False)
         if status != STEP_OK:
             error = self._physics_error(status)
             raise type(error)(  # keeps PhysicalBoundsError's type
@@ -509,7 +504,7 @@ class CraneTask:
             self.sensor_vec, bool(self.sensor_noise), self._reference_vector, self.layout.center,
             self.layout.scale, OBSERVATION_BOUND, self.previous_action, self._weights,
             self._scales, self.cost_pendulum_angle, self._all_rows, self.measurement,
-            self.observation, self.truth, self.terms, self.costs, self._post_work[0],
+            self.observation, self.truth, self.terms, self.costs, self._post_work,
             self._action_scale, self._clipped, self._was_clipped, self.clipped_actions,
             self.max_pendulum_angle, self.max_tool_point_error, int(self.max_steps), self.reward,
             self.cost, self.terminated, self.truncated, self.supply_energy, self._info,
@@ -565,15 +560,13 @@ class CraneTask:
         self._info[:] = self._info_values(slice(None), was_clipped, result["supply_energy"])
         return result
 
-    def _post_step(
-        self, rows: np.ndarray, action: np.ndarray, diag: np.ndarray, driver: Any = post_step
-    ) -> None:
-        """:func:`~heave_gym.envs._compiled.post_step` (or the threaded ``driver``) of
-        ``rows`` on the task's arrays, for the clipped ``action`` and the kernel's ``diag``."""
+    def _post_step(self, rows: np.ndarray, action: np.ndarray, diag: np.ndarray) -> None:
+        """:func:`~heave_gym.envs._compiled.post_step` of ``rows`` on the task's arrays, for
+        the clipped ``action`` and the kernel's ``diag``."""
         b = self.batch
-        driver(
+        post_step(
             rows,
-            self._post_work if driver is post_step_blocks else self._post_work[0],
+            self._post_work[0],
             b.state,
             b.plant,
             self.nominal_plant,

@@ -1072,7 +1072,7 @@ def advance(
 
 PARALLEL_BLOCKS = 16
 """Blocks of rows the threaded drivers (:func:`advance_parallel`, ``envs._compiled.
-post_step_blocks``) hand to the threads (a constant: asking numba for its thread count inside
+env_step_blocks``) hand to the threads (a constant: asking numba for its thread count inside
 a compiled function would keep it out of the cache)."""
 
 
