@@ -328,7 +328,8 @@ def batch_profile(n: int, steps: int, rounds: int) -> None:
     """Part 4, batch: one step of the hydraulic ``make_vec`` batch of scenario C (``n`` rows,
     random actions) against its threaded physics kernel alone (``CraneBatch.advance_kernel`` on
     the env's own arrays), wall time (the kernel runs on numba's threads), rounds alternated,
-    medians; the rest is the fused call's bookkeeping, the post-step and the infos."""
+    medians; the rest is the threaded step's checks and post-step (``_compiled.
+    env_step_blocks``, in the kernel's threads), the command and the infos."""
     env = gym.make_vec(
         "HeaveCrane-ScenarioC-v0", num_envs=n, vectorization_mode="vector_entry_point"
     )
@@ -358,7 +359,7 @@ def batch_profile(n: int, steps: int, rounds: int) -> None:
     print("-" * len(header))
     print(f"{'threaded physics kernel':<48} {kernel:>7.3f} {kernel / step:>6.0%}")
     print(
-        f"{'the rest (fused call, post-step, infos)':<48} {step - kernel:>7.3f} "
+        f"{'the rest (checks, post-step, infos)':<48} {step - kernel:>7.3f} "
         f"{(step - kernel) / step:>6.0%}"
     )
     print(f"{'total':<48} {step:>7.3f}   ({n / step * 1e3:.0f} env-steps/s)")
