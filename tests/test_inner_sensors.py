@@ -119,6 +119,7 @@ def test_a_latency_between_physics_steps_interpolates_the_two_around_it(tier: st
 def test_inner_position_reading_is_quantised_at_the_configured_resolution() -> None:
     rig = _rig(encoder_latency=0.0, pressure_latency=0.0)
     p = pack_params(rig)
+    latencies = sensors.drive_latencies(p, DT)
     res_q, res_t = p[P_RES_ENCODER], p[P_RES_TRANSDUCER]
     assert res_q == rig.sensors.encoder_resolution > 0.0
     assert res_t == rig.sensors.linear_transducer_resolution > 0.0
@@ -130,7 +131,7 @@ def test_inner_position_reading_is_quantised_at_the_configured_resolution() -> N
         x[S_Q : S_Q + 3] = rng.uniform((0.2, 0.2, 0.05), (1.4, 1.8, 0.45))
         sensors.sense_reset(p, sense, x)
         sensors.sense_push(sense, x)
-        sensors.inner_measure(p, sense, DT, 0.0, np.uint64(1), np.int64(0), False, out)
+        sensors.inner_measure(p, sense, DT, latencies, 0.0, np.uint64(1), np.int64(0), False, out)
         for j, res in enumerate((res_q, res_q, res_t)):
             counts = out[j] / res
             assert abs(counts - round(counts)) < 1e-6, (j, counts)
@@ -144,7 +145,7 @@ def test_inner_position_reading_is_quantised_at_the_configured_resolution() -> N
         y = x.copy()
         y[S_Q] += shift
         sensors.sense_push(sense, y)
-        sensors.inner_measure(p, sense, DT, 0.0, np.uint64(1), np.int64(0), False, out)
+        sensors.inner_measure(p, sense, DT, latencies, 0.0, np.uint64(1), np.int64(0), False, out)
         readings.append(out[0] / res_q)
     np.testing.assert_allclose(readings, [100.0, 100.0, 100.0, 101.0], atol=1e-9)
 
@@ -154,6 +155,7 @@ def test_filtered_rate_of_a_ramp_follows_the_first_order_closed_form(lag: int) -
     cutoff = 20.0  # Hz
     rig = _rig(**{**ALL_OFF, "velocity_filter_cutoff": cutoff, "encoder_latency": lag * DT})
     p = pack_params(rig)
+    latencies = sensors.drive_latencies(p, DT)
     gain = sensors.velocity_filter_gain(cutoff, DT)
     assert gain == pytest.approx(1.0 - math.exp(-2 * math.pi * cutoff * DT), rel=1e-15)
     rates = np.array([0.08, -0.05, 0.03])  # rad/s, rad/s, m/s
@@ -166,7 +168,7 @@ def test_filtered_rate_of_a_ramp_follows_the_first_order_closed_form(lag: int) -
         y = x.copy()
         y[S_Q : S_Q + 3] += rates * k * DT
         sensors.sense_push(sense, y)
-        sensors.inner_measure(p, sense, DT, gain, np.uint64(1), np.int64(k), False, out)
+        sensors.inner_measure(p, sense, DT, latencies, gain, np.uint64(1), np.int64(k), False, out)
         # the derivative of the ramp is a step of height r at the (delayed) start: through
         # 1/(1 + s/ω_c) it is r (1 − exp(−ω_c t)), sampled exactly by the held-input filter
         steps_seen = max(k - lag, 0)

@@ -98,12 +98,11 @@ __all__ = [
     "column_units",
     "delay_split",
     "delayed_command",
-    "delayed_command_split",
     "delayed_state",
     "draw_imu_bias",
     "draw_key",
+    "drive_latencies",
     "inner_measure",
-    "inner_measure_split",
     "measure",
     "measure_batch",
     "measure_row",
@@ -689,23 +688,27 @@ def sense_push(sense: np.ndarray, x: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def delayed_command(p: np.ndarray, sense: np.ndarray, dt: float, cmd: np.ndarray) -> None:
-    """Store the drive's spool commands ``cmd`` (3) in the newest slot and replace them, in
-    place, by those the valves receive now, ``valve_command_latency`` earlier."""
-    k, f = delay_split(p[P_LAT_VALVE], dt)
-    delayed_command_split(sense, k, f, cmd)
+def drive_latencies(p: np.ndarray, dt: float) -> tuple[int, float, int, float, int, float]:
+    """The drive's encoder, pressure and valve-command latencies of rig ``p`` in physics steps
+    of ``dt`` (s), each split into whole steps and a fraction (:func:`delay_split`):
+    (k_q, f_q, k_p, f_p, k_v, f_v), what :func:`inner_measure` and :func:`delayed_command`
+    read. The kernel splits them once per control period, not at every sub-step."""
+    kq, fq = delay_split(p[P_LAT_ENCODER], dt)
+    kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
+    kv, fv = delay_split(p[P_LAT_VALVE], dt)
+    return kq, fq, kp, fp, kv, fv
 
 
 @njit(cache=True, inline="always")
-def delayed_command_split(sense: np.ndarray, k: int, f: float, cmd: np.ndarray) -> None:
-    """:func:`delayed_command` for the valve latency already split into ``k`` whole physics
-    steps and the fraction ``f`` (:func:`delay_split`): the kernel splits each latency once
-    per control period instead of at every sub-step."""
+def delayed_command(sense: np.ndarray, latencies: tuple, cmd: np.ndarray) -> None:
+    """Store the drive's spool commands ``cmd`` (3) in the newest slot and replace them, in
+    place, by those the valves receive now, ``valve_command_latency`` earlier (``latencies``
+    from :func:`drive_latencies`)."""
     head = SN_RING + int(sense[SN_HEAD]) * N_RING_CH
     for j in range(3):
         sense[head + RC_CMD + j] = cmd[j]
     for j in range(3):
-        cmd[j] = _ring_read(sense, k, f, RC_CMD + j)
+        cmd[j] = _ring_read(sense, latencies[4], latencies[5], RC_CMD + j)
 
 
 @njit(cache=True, inline="always")
@@ -713,6 +716,7 @@ def inner_measure(
     p: np.ndarray,
     sense: np.ndarray,
     dt: float,
+    latencies: tuple,
     gain: float,
     key: np.uint64,
     counter: np.int64,
@@ -723,35 +727,14 @@ def inner_measure(
     (9): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa).
 
     Joints: delayed by ``encoder_latency`` and quantised (encoders for q1, q2, the linear
-    transducer for q3). Rates: the difference quotient of the quantised joints through the
-    first-order filter of gain ``gain`` (:func:`velocity_filter_gain`; 0 = the true delayed
-    rates). Pressures: delayed by ``pressure_latency``, with Gaussian transmitter noise when
-    ``noise_on`` (channels INNER_CHANNEL.., counter = the physics-step index, so a run
-    reproduces from the rig's key), then quantised.
+    transducer for q3). Rates: the difference quotient over ``dt`` (s) of the quantised joints
+    through the first-order filter of gain ``gain`` (:func:`velocity_filter_gain`; 0 = the true
+    delayed rates). Pressures: delayed by ``pressure_latency``, with Gaussian transmitter noise
+    when ``noise_on`` (channels INNER_CHANNEL.., counter = the physics-step index, so a run
+    reproduces from the rig's key), then quantised. ``latencies`` are the rig's
+    :func:`drive_latencies`.
     """
-    kq, fq = delay_split(p[P_LAT_ENCODER], dt)
-    kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
-    inner_measure_split(p, sense, dt, kq, fq, kp, fp, gain, key, counter, noise_on, out)
-
-
-@njit(cache=True, inline="always")
-def inner_measure_split(
-    p: np.ndarray,
-    sense: np.ndarray,
-    dt: float,
-    kq: int,
-    fq: float,
-    kp: int,
-    fp: float,
-    gain: float,
-    key: np.uint64,
-    counter: np.int64,
-    noise_on: bool,
-    out: np.ndarray,
-) -> None:
-    """:func:`inner_measure` for the encoder and pressure latencies already split into whole
-    physics steps and fractions, ``kq, fq`` and ``kp, fp`` (:func:`delay_split`): the kernel
-    splits each latency once per control period instead of at every sub-step."""
+    kq, fq, kp, fp = latencies[0], latencies[1], latencies[2], latencies[3]
     for j in range(3):
         res = p[P_RES_TRANSDUCER] if j == 2 else p[P_RES_ENCODER]
         q = _quantise(_ring_read(sense, kq, fq, RC_Q + j), res)

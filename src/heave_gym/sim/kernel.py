@@ -72,9 +72,6 @@ from heave_gym.model.layout import (
     P_KIN_LAG,
     P_L1,
     P_L2,
-    P_LAT_ENCODER,
-    P_LAT_PRESSURE,
-    P_LAT_VALVE,
     P_LC,
     P_M1,
     P_M2,
@@ -114,9 +111,9 @@ from heave_gym.model.multibody import (
     solve_spd4,
 )
 from heave_gym.model.sensors import (
-    delay_split,
-    delayed_command_split,
-    inner_measure_split,
+    delayed_command,
+    drive_latencies,
+    inner_measure,
     sense_push,
     velocity_filter_gain,
 )
@@ -627,7 +624,7 @@ def _substep_command(
     counter: np.int64,
     noise_on: bool,
     meas_trig: np.ndarray,
-    delays: tuple,
+    latencies: tuple,
 ) -> bool:
     """Spool commands ``cmd`` the valves receive at this sub-step; True if the drive's command
     was saturated.
@@ -636,7 +633,7 @@ def _substep_command(
     the drive measures, ``meas`` (9 scratch: q1..q3, their rates, p_A): with the sensing switch
     on, the delayed, quantised signals of :func:`heave_gym.model.sensors.inner_measure`, and the
     command reaches the valves after the network delay; with it off, the true state, undelayed.
-    ``delays`` are :func:`sensor_delays` of the rig: the period's latencies in physics steps.
+    ``latencies`` are the rig's ``sensors.drive_latencies``, split once per control period.
     """
     sensing = p[P_SW_SENSING] != 0.0
     if sensing:
@@ -650,10 +647,7 @@ def _substep_command(
             cmd[j] = min(max(u, -1.0), 1.0)
     else:
         if sensing:
-            kq, fq, kp, fp = delays[0], delays[1], delays[2], delays[3]
-            inner_measure_split(
-                p, sense, dt, kq, fq, kp, fp, filter_gain, key, counter, noise_on, meas
-            )
+            inner_measure(p, sense, dt, latencies, filter_gain, key, counter, noise_on, meas)
         else:
             for j in range(3):
                 meas[j] = x[j]
@@ -690,20 +684,8 @@ def _substep_command(
                 saturated = True
             cmd[j] = u
     if sensing:
-        delayed_command_split(sense, delays[4], delays[5], cmd)
+        delayed_command(sense, latencies, cmd)
     return saturated
-
-
-@njit(cache=True, inline="always")
-def sensor_delays(p: np.ndarray, dt: float) -> tuple:
-    """The drive's encoder, pressure and valve-command latencies of rig ``p`` split into whole
-    physics steps of ``dt`` (s) and fractions (:func:`~heave_gym.model.sensors.delay_split`):
-    (k_q, f_q, k_p, f_p, k_v, f_v), once per control period for every sub-step's
-    :func:`_substep_command`."""
-    kq, fq = delay_split(p[P_LAT_ENCODER], dt)
-    kp, fp = delay_split(p[P_LAT_PRESSURE], dt)
-    kv, fv = delay_split(p[P_LAT_VALVE], dt)
-    return kq, fq, kp, fp, kv, fv
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -874,7 +856,7 @@ def _advance_row(
     if at != scratch.shape[0]:  # the layout above and scratch_size must agree
         raise ValueError("_advance_row: scratch must hold scratch_size(n_sub, K) floats")
     filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
-    delays = sensor_delays(p, dt)
+    latencies = drive_latencies(p, dt)
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
     lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
@@ -897,7 +879,7 @@ def _advance_row(
             backup[c] = x[c]
         if _substep_command(
             p, nominal, gains, x, command, mode, servo_state, dt, pinv, qd_ref, cmd, sense,
-            meas, filter_gain, key, first_step + sub, noise_on, meas_trig, delays,
+            meas, filter_gain, key, first_step + sub, noise_on, meas_trig, latencies,
         ):  # fmt: skip
             n_saturated += 1
         _apply_valve_memory(p, x, cmd)
