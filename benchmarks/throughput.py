@@ -25,6 +25,8 @@ env's step and Gymnasium's wrappers (µs and share); and of one step of the hydr
 ``make_vec`` batch: its threaded kernel alone against the whole step (wall time, ms), with the
 step time that 150 000 env-steps/s would need.
 
+Last, issue 13's speed targets against this run's figures of parts 2 and 3 (met or not).
+
 The machine's load (1-minute average, before and after), its core count and the thread
 settings are printed with the tables. Figures are medians over repeats.
 
@@ -140,8 +142,9 @@ def _timer(env: gym.Env, steps: int) -> Callable[[], float]:
     return run
 
 
-def single_envs(steps: int, rounds: int) -> None:
-    """Part 2: the single envs side by side, alternated round by round."""
+def single_envs(steps: int, rounds: int) -> dict[str, tuple[float, float]]:
+    """Part 2: the single envs side by side, alternated round by round; returns each env's
+    median (s per step, simulated s per wall s) by label."""
     timers: dict[str, Callable[[], float]] = {}
     lengths: dict[str, float] = {}
     for env_id, kwargs, label in SINGLE_ENVS:
@@ -159,12 +162,15 @@ def single_envs(steps: int, rounds: int) -> None:
     header = f"{'env (gym.make, zero actions)':<34} {'step (s)':>9} {'µs/step':>9} {'sim/wall':>9}"
     print(header)
     print("-" * len(header))
+    medians = {}
     for label, values in samples.items():
         per_step = statistics.median(values)
+        medians[label] = (per_step, lengths[label] / per_step)
         print(
             f"{label:<34} {lengths[label]:>9.3f} {per_step * 1e6:>9.1f} "
             f"{lengths[label] / per_step:>8.0f}x"
         )
+    return medians
 
 
 def _vector_rates(
@@ -192,12 +198,14 @@ def _vector_rates(
     return {label: statistics.median(values) for label, values in samples.items()}
 
 
-def vector_envs(n: int, steps: int, repeats: int) -> None:
-    """Part 3: make_vec and the SB3 adapter on scenario C, both tiers."""
+def vector_envs(n: int, steps: int, repeats: int) -> dict[tuple[str, str], float]:
+    """Part 3: make_vec and the SB3 adapter on scenario C, both tiers; returns the median
+    env-steps/s by (model, interface label)."""
     header = f"{'model':<10} {'interface':<40} {'env-steps/s':>12} {'vs make_vec':>12}"
     print(header)
     print("-" * len(header))
     env_id = "HeaveCrane-ScenarioC-v0"
+    found = {}
     for model in ("hydraulic", "kinematic"):
         rates = {
             f"make_vec (N = {n})": lambda model=model: gym.make_vec(
@@ -218,7 +226,9 @@ def vector_envs(n: int, steps: int, repeats: int) -> None:
         measured = _vector_rates(rates, n, steps, repeats)
         reference = measured[f"make_vec (N = {n})"]
         for label, rate in measured.items():
+            found[model, label] = rate
             print(f"{model:<10} {label:<40} {rate:>12.0f} {rate / reference:>11.2f}x")
+    return found
 
 
 def kernel_table(repeats: int, physics_rate: float | None) -> None:
@@ -366,6 +376,44 @@ def batch_profile(n: int, steps: int, rounds: int) -> None:
     print(f"{'a step at 150 000 env-steps/s':<48} {n / 150.0:>7.3f}")
 
 
+def targets_table(
+    singles: dict[str, tuple[float, float]], batches: dict[tuple[str, str], float], n: int
+) -> None:
+    """Issue 13's speed targets against this run's medians of parts 2 and 3 (a target whose
+    figures this run did not measure, e.g. MuJoCo missing, is left out)."""
+    rows = []
+    hydraulic = singles.get("heave_gym C, hydraulic")
+    kinematic = singles.get("heave_gym C, kinematic")
+    mujoco = singles.get("MuJoCo InvertedDoublePendulum-v5")
+    if hydraulic:
+        rows.append(("one env, full model: <= 20 us per step", f"{hydraulic[0] * 1e6:.1f} us",
+                     hydraulic[0] <= 20e-6))  # fmt: skip
+        if mujoco:
+            ratio = hydraulic[1] / mujoco[1]
+            rows.append(("sim/wall >= MuJoCo InvertedDoublePendulum-v5's", f"{ratio:.2f} of it",
+                         ratio >= 1.0))  # fmt: skip
+    if kinematic:
+        rows.append(("one env, kinematic tier: <= 8 us per step", f"{kinematic[0] * 1e6:.1f} us",
+                     kinematic[0] <= 8e-6))  # fmt: skip
+    rate = batches.get(("hydraulic", f"make_vec (N = {n})"))
+    if rate and n == 256:
+        rows.append(("make_vec, N = 256, full model: >= 150 000 env-steps/s", f"{rate:.0f}",
+                     rate >= 150_000))  # fmt: skip
+    for label, infos in ((f"SB3 adapter, lean infos (N = {n})", "lean"),
+                         (f"SB3 VecEnv adapter (N = {n})", "full")):  # fmt: skip
+        sb3 = batches.get(("hydraulic", label))
+        if rate and sb3:
+            rows.append((f"SB3 adapter, {infos} infos: within 10 % of make_vec",
+                         f"{sb3 / rate:.2f} of it", sb3 >= 0.9 * rate))  # fmt: skip
+    if not rows:
+        return
+    header = f"{'target (issue 13)':<56} {'this run':>14} {'met':>4}"
+    print(header)
+    print("-" * len(header))
+    for target, value, met in rows:
+        print(f"{target:<56} {value:>14} {'yes' if met else 'no':>4}")
+
+
 def _machine() -> str:
     threads = {v: os.environ.get(v, "unset") for v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
     return f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} (1-min average), " + ", ".join(
@@ -392,17 +440,22 @@ def main() -> None:
     if args.part in ("kernel", "all"):
         kernel_table(repeats, args.physics_rate)
         print()
+    singles: dict[str, tuple[float, float]] = {}
+    batches: dict[tuple[str, str], float] = {}
     if args.part in ("envs", "all"):
-        single_envs(steps=1000 if args.quick else 2000, rounds=repeats)
+        singles = single_envs(steps=1000 if args.quick else 2000, rounds=repeats)
         print()
     if args.part in ("vector", "all"):
-        vector_envs(args.vector_n, steps=max(20, 40000 // args.vector_n), repeats=repeats)
+        batches = vector_envs(args.vector_n, steps=max(20, 40000 // args.vector_n), repeats=repeats)
         print()
     if args.part in ("profile", "all"):
         for model in ("hydraulic", "kinematic"):
             step_profile(model, steps=1000, rounds=repeats)
             print()
         batch_profile(args.vector_n, steps=max(20, 40000 // args.vector_n), rounds=repeats)
+        print()
+    if singles or batches:
+        targets_table(singles, batches, args.vector_n)
         print()
     print(f"machine at the end: {_machine()}")
 
