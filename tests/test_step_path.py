@@ -315,7 +315,7 @@ def test_threaded_step_raises_the_checked_paths_error(
     n = PARALLEL_MIN_ROWS
     settings = {"num_envs": n, "vectorization_mode": "vector_entry_point",
                 "physics_hz": PHYSICS_HZ, "model": "hydraulic"}  # fmt: skip
-    blown, fast = 1, n - 2  # rows in the first and the last block
+    blown, fast = 1, n - 2  # rows of different blocks (a block per row at this size)
     outcome = []
     for venv in (gym.make_vec("HeaveCrane-ScenarioA-v0", **settings),
                  _checked_vector(gym.make_vec("HeaveCrane-ScenarioA-v0", **settings))):  # fmt: skip

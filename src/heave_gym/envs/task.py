@@ -671,7 +671,7 @@ class CraneTask:
         """
         n = self.n
         if result is None:
-            columns = self._info_values(slice(None), np.zeros(n, dtype=bool), np.zeros(n)).T
+            columns = self._info_values(slice(None), np.zeros(n, dtype=bool), np.zeros(n)).T.copy()
         else:
             columns = self._info.T.copy()
             if reset_rows is not None and reset_rows.size:
@@ -682,7 +682,7 @@ class CraneTask:
                 ).T
         mask = np.ones(n, dtype=bool)
         # its arrays are views of ``columns`` (n_info, N), a copy no one else holds
-        infos = _batch_info_dict(np.ascontiguousarray(columns), mask)
+        infos = _batch_info_dict(columns, mask)
         if self.randomization is not None:
             fresh = np.zeros(n, dtype=bool)
             if result is None:
