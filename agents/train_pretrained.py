@@ -10,7 +10,9 @@ in ``runs/pretrained/<name>/`` (checkpoints, TensorBoard logs; not shipped) and 
 its latest checkpoint when the script is run again. A finished run is copied into a temporary
 folder beside ``src/heave_gym/pretrained/<name>/`` and renamed into place in one step
 (:func:`ship`), with its logs: ``model.zip``, ``metadata.json``, ``evaluations.json`` (the
-periodic evaluation against the analytic baseline) and ``progress.csv`` when SB3 wrote one.
+periodic evaluation against the analytic baseline) and ``progress.csv`` when SB3 wrote one;
+the package's manifest of the shipped agents' SHA-256 is then rewritten
+(:mod:`heave_gym.evaluation.manifest`; ``--write-manifest`` rewrites it alone).
 An agent folder that exists is never retrained (delete it to retrain).
 """
 
@@ -126,6 +128,13 @@ def ship(run: Path, target: Path) -> None:
         shutil.rmtree(partial, ignore_errors=True)
 
 
+def write_manifest(pretrained: Path = PRETRAINED) -> None:
+    """Rewrite the package's manifest of the shipped agents' files (SHA-256)."""
+    from heave_gym.evaluation.manifest import write_manifest as write
+
+    write(pretrained)
+
+
 def _environment() -> dict[str, str]:
     """One thread for torch, BLAS and numba, set before the run imports them."""
     return {**os.environ, **{name: "1" for name in THREAD_VARIABLES}}
@@ -147,6 +156,7 @@ def run_all(jobs: Sequence[Job], parallel: int, budget: float) -> int:
             job = running.pop(process)
             if process.returncode == 0:
                 ship(RUNS / job.name, PRETRAINED / job.name)
+                write_manifest(PRETRAINED)  # a shipped agent loads only as the manifest lists
                 print(f"shipped {job.name}", flush=True)
             else:
                 failed += 1
@@ -161,7 +171,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--budget", type=float, default=BUDGET_SECONDS,
                         help="CPU s of learning per run (default: the protocol's 480)")  # fmt: skip
     parser.add_argument("--dry-run", action="store_true", help="list the missing runs only")
+    parser.add_argument("--write-manifest", action="store_true",
+                        help="only rewrite the shipped agents' manifest")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.write_manifest:
+        write_manifest(PRETRAINED)
+        return 0
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: expected a positive number of runs")
     if not args.budget > 0:

@@ -81,6 +81,11 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         help="training run folders (evaluations.json or SB3 progress.csv) to draw learning "
         "curves from",
     )
+    parser.add_argument(
+        "--trust-pickled-agents",
+        action="store_true",
+        help="also load a model only unpickling rebuilds (runs code from its file)",
+    )
     return parser
 
 
@@ -120,7 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     policies = tuple(args.policies) if args.policies else default_policies()
     seeds = tuple(args.seeds[:1] if args.quick else args.seeds)
     config = BenchmarkConfig(tuple(args.scenarios), policies, seeds, args.model,
-                             tuple(args.splits))  # fmt: skip
+                             tuple(args.splits), args.trust_pickled_agents)  # fmt: skip
     command = ["heave-gym", "benchmark", *(sys.argv[1:] if argv is None else argv)]
     started = time.perf_counter()
     progress = _CellProgress()

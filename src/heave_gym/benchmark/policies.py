@@ -64,12 +64,14 @@ def unknown_policy(policy: str) -> UsageError | None:
     )
 
 
-def make_policy(name: str, env: Any) -> Any:
-    """The policy ``name`` for ``env``: a built-in, a shipped agent, or a model path."""
+def make_policy(name: str, env: Any, trust_pickled: bool = False) -> Any:
+    """The policy ``name`` for ``env``: a built-in, a shipped agent, or a model path (loaded
+    from plain data; by unpickling only with ``trust_pickled``, see
+    :func:`heave_gym.evaluation.load_model_file`)."""
     if name in BUILTIN_POLICIES:
         return builtin_factory(name)(env)
     path = model_path(name)
     if path is None:
         raise unknown_policy(name) or UsageError(f"policy {name!r}: no model file")
-    model, _ = load_model_file(path, name)
+    model, _ = load_model_file(path, name, trust_pickled)
     return model

@@ -33,7 +33,14 @@ from heave_gym.benchmark.summary import (
     summary_csv,
     summary_rows,
 )
-from heave_gym.evaluation import BASELINE, NOT_A_GIT_CHECKOUT, agent_metadata, write_atomic
+from heave_gym.evaluation import (
+    BASELINE,
+    NOT_A_GIT_CHECKOUT,
+    UNPICKLED_NOTE,
+    agent_metadata,
+    needs_unpickling,
+    write_atomic,
+)
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits
 from heave_gym.evaluation.statistics import format_interval
 
@@ -87,6 +94,8 @@ def policy_description(policy: str) -> str:
         return BUILTIN_DESCRIPTIONS[policy]
     stale = agent_staleness(policy)
     warning = f" {STALE_MARK} {stale.note}." if stale is not None else ""
+    if needs_unpickling(policy):  # the run passed --trust-pickled-agents, or it was refused
+        warning += f" {UNPICKLED_NOTE[0].upper()}{UNPICKLED_NOTE[1:]}."
     metadata = agent_metadata(policy)
     if not metadata:
         return f"a saved Stable-Baselines3 model ({policy}) without metadata.json.{warning}"

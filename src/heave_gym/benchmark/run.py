@@ -99,6 +99,7 @@ class Cell:
     scenario: str
     seed: int
     split: str = DEFAULT_SPLITS[0]
+    trust_pickled: bool = False  # BenchmarkConfig.trust_pickled_agents, for the worker
 
     @property
     def key(self) -> str:
@@ -123,12 +124,13 @@ class BenchmarkConfig:
     seeds: tuple[int, ...]
     model: str = "hydraulic"
     splits: tuple[str, ...] = DEFAULT_SPLITS
+    trust_pickled_agents: bool = False  # load a model only unpickling rebuilds (its code runs)
 
     def cells(self) -> list[Cell]:
         """Every (split, policy, scenario, seed); a trained agent runs only on its own
         scenario, every policy on every split."""
         return [
-            Cell(policy, scenario, seed, split)
+            Cell(policy, scenario, seed, split, self.trust_pickled_agents)
             for split in self.splits
             for scenario in self.scenarios
             for policy in self.policies_on(scenario)
@@ -170,7 +172,7 @@ def _check_models(config: BenchmarkConfig) -> None:
         path = model_path(policy)
         if path is None:
             continue
-        model, _ = load_model_file(path, policy)
+        model, _ = load_model_file(path, policy, config.trust_pickled_agents)
         for scenario in config.scenarios:
             if agent_scenario(policy) not in (None, scenario):
                 continue
@@ -366,7 +368,7 @@ def run_cell(
     own = split_env_kwargs([cell.split], cell.scenario, agent_env_kwargs(cell.policy))
     env = gym.make(env_id_of(cell.scenario), **{**own[cell.split], "model": model})
     try:
-        policy = make_policy(cell.policy, env)
+        policy = make_policy(cell.policy, env, cell.trust_pickled)
         episode = record_episode(env, policy, seed=cell.seed)
     finally:
         env.close()

@@ -96,10 +96,12 @@ class _FrameGrabber:
 
 
 def render_frames(
-    policy: str, scenario: str, seed: int, model: str, seconds: float, fps: int
-) -> list[np.ndarray]:
+    policy: str, scenario: str, seed: int, model: str, seconds: float, fps: int,
+    trust_pickled: bool = False,
+) -> list[np.ndarray]:  # fmt: skip
     """Frames (H, W, 3 uint8) of ``policy`` on ``scenario`` from ``reset(seed)``, ``fps`` per
-    second of simulated time, for at most ``seconds``."""
+    second of simulated time, for at most ``seconds`` (``trust_pickled``: see
+    :func:`heave_gym.benchmark.policies.make_policy`)."""
     import gymnasium as gym
 
     from heave_gym.benchmark.run import env_id_of
@@ -113,7 +115,7 @@ def render_frames(
         grabber = _FrameGrabber(env, every=max(1, round(control_hz / fps)))
         record_episode(
             grabber,
-            make_policy(policy, env),
+            make_policy(policy, env, trust_pickled),
             seed=seed,
             max_steps=max(1, round(seconds * control_hz)),
         )
@@ -190,7 +192,8 @@ def make_videos(
         if other is None or BASELINE not in policies:
             continue
         left = render_frames(BASELINE, scenario, seed, config.model, seconds, fps)
-        right = render_frames(other, scenario, seed, config.model, seconds, fps)
+        right = render_frames(other, scenario, seed, config.model, seconds, fps,
+                              config.trust_pickled_agents)  # fmt: skip
         role = "best agent" if other not in BUILTIN_POLICIES else "no pendulum damping"
         labels = (f"{BASELINE} (baseline), seed {seed}", f"{other} ({role})")
         name = f"video_{scenario}.gif"

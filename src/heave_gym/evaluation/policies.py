@@ -2,7 +2,13 @@
 or a saved model, loaded the same way for ``heave-gym evaluate`` and ``heave-gym benchmark``.
 
 A built-in is returned as a *factory* (a callable taking the env it will act on, single
-``gym.make`` env or vector env alike); a model as the loaded SB3 model with its metadata.
+``gym.make`` env or vector env alike); a model as the loaded policy with its metadata.
+
+A model is loaded without running code from its file (:mod:`heave_gym.safe_load`: the
+weights and plain data only, never an unpickled entry); one that cannot be rebuilt that way is
+refused with one line naming :data:`TRUST_FLAG`, which loads it the Stable-Baselines3 way
+(unpickling its ``data``) and is said in the results (:data:`UNPICKLED_NOTE`). A shipped agent
+is checked against the package's manifest first (:mod:`heave_gym.evaluation.manifest`).
 """
 
 from __future__ import annotations
@@ -15,9 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from heave_gym.evaluation.manifest import ManifestError, check_agent
+
 __all__ = [
     "BASELINE",
     "BUILTIN_POLICIES",
+    "TRUST_FLAG",
+    "UNPICKLED_NOTE",
     "PolicyFactory",
     "UsageError",
     "ZeroPolicy",
@@ -29,14 +39,23 @@ __all__ = [
     "load_model_file",
     "load_policy",
     "model_path",
+    "needs_unpickling",
     "pretrained_agents",
     "pretrained_dir",
+    "shipped_agent",
 ]
 
 BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic")
 """The zero action, the paper's controller without and with compensation."""
 BASELINE = "analytic"
 """The policy every evaluation is compared with: the paper's controller with compensation."""
+TRUST_FLAG = "--trust-pickled-agents"
+"""The opt-in of ``heave-gym evaluate`` and ``heave-gym benchmark`` to load a model whose
+policy only unpickling rebuilds (Stable-Baselines3's ``load``, which runs code from the file)."""
+UNPICKLED_NOTE = (
+    f"loaded by unpickling its model.zip ({TRUST_FLAG}): code from the file ran on this machine"
+)
+"""Said of such a model in the benchmark report and in ``heave-gym evaluate``'s results."""
 
 PolicyFactory = Callable[[Any], Any]
 
@@ -153,32 +172,88 @@ def agent_metadata(name: str) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
-def load_model_file(path: Path, name: str) -> tuple[Any, dict[str, Any]]:
-    """An SB3 model from ``path`` and its sibling metadata (``{}`` if none).
+def shipped_agent(path: Path) -> str | None:
+    """The shipped agent's name if ``path`` is the model file of one (a folder of
+    :func:`pretrained_dir`), else None."""
+    directory = pretrained_dir()
+    if directory is None:
+        return None
+    folder = Path(path).resolve().parent
+    return folder.name if folder.parent == Path(directory).resolve() else None
+
+
+def _refusal(name: str, reason: Any) -> UsageError:
+    return UsageError(
+        f"policy {name!r}: refused: {reason}; rebuilding it needs unpickling its model.zip, "
+        f"which runs code from the file: pass {TRUST_FLAG} only if you trust its source"
+    )
+
+
+def load_model_file(
+    path: Path, name: str, trust_pickled: bool = False
+) -> tuple[Any, dict[str, Any]]:
+    """The policy of the SB3 model at ``path`` and its sibling metadata (``{}`` if none).
+
+    The policy is rebuilt from the file's weights and plain data
+    (:func:`heave_gym.safe_load.load_agent`, nothing unpickled); with ``trust_pickled``, a
+    model that cannot be rebuilt so is loaded by Stable-Baselines3's ``load`` instead
+    (:func:`heave_gym.sb3.load_model`). A shipped agent is first checked against the
+    package's manifest.
 
     Raises
     ------
     UsageError
-        Without the rl extra, or for a file that does not load (naming the policy).
+        Without the rl extra, for a shipped agent that differs from the manifest, for a model
+        only unpickling rebuilds (without ``trust_pickled``; naming :data:`TRUST_FLAG`), or
+        for a file that does not load (naming the policy).
     """
+    shipped = shipped_agent(path)
+    if shipped is not None:
+        try:
+            check_agent(Path(path).resolve().parent.parent, shipped)
+        except ManifestError as error:
+            raise UsageError(f"policy {name!r}: {error}") from None
     try:
-        from heave_gym.sb3 import load_model
+        from heave_gym.safe_load import AgentFileError, NeedsUnpicklingError, load_agent
+        from heave_gym.sb3 import load_model, read_metadata
     except ImportError as error:
         raise UsageError(
             f'policy {name!r}: loading a model needs the rl extra (pip install "heave_gym[rl]")'
         ) from error
     try:
-        return load_model(path)
+        metadata = read_metadata(path)
+        return load_agent(path, metadata), metadata
+    except NeedsUnpicklingError as error:
+        if not trust_pickled:
+            raise _refusal(name, error) from None
+    except (AgentFileError, ValueError) as error:
+        raise UsageError(f"policy {name!r}: {str(path)!r} does not load ({error})") from None
+    try:
+        return load_model(path)  # the opt-in: SB3's load, which unpickles
     except Exception as error:  # SB3 raises many types for a foreign file
         raise UsageError(f"policy {name!r}: {str(path)!r} does not load ({error})") from None
 
 
-def load_policy(name: str) -> tuple[Any, dict[str, Any], str]:
+def needs_unpickling(name: str) -> bool:
+    """Whether the model ``name`` stands for loads only by unpickling (with
+    :data:`TRUST_FLAG`); False for a built-in, a rebuildable model or one that does not
+    load at all."""
+    path = model_path(name)
+    if path is None:
+        return False
+    try:
+        load_model_file(path, name)
+    except UsageError as error:
+        return TRUST_FLAG in str(error)
+    return False
+
+
+def load_policy(name: str, trust_pickled: bool = False) -> tuple[Any, dict[str, Any], str]:
     """The policy ``name`` stands for: ``(model or factory, metadata, label)``.
 
     A built-in gives its factory, ``{}`` and its name; a shipped agent's name, a model file or
-    a run folder gives the loaded SB3 model, its metadata and the agent's name or the model's
-    path.
+    a run folder gives the loaded policy (:func:`load_model_file`, ``trust_pickled`` passed
+    on), its metadata and the agent's name or the model's path.
 
     Raises
     ------
@@ -193,7 +268,7 @@ def load_policy(name: str) -> tuple[Any, dict[str, Any], str]:
             f"policy {name!r}: not a model file, a run folder with model.zip, a shipped agent "
             f"({sorted(pretrained_agents())}) or one of {list(BUILTIN_POLICIES)}"
         )
-    model, metadata = load_model_file(path, name)
+    model, metadata = load_model_file(path, name, trust_pickled)
     # a shipped agent by its name, not by where this machine installed it
     return model, metadata, name if name in pretrained_agents() else str(path)
 

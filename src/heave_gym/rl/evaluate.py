@@ -35,6 +35,7 @@ from typing import Any
 from heave_gym.evaluation import (
     BASELINE,
     TRAIN_EVAL_SEEDS,
+    UNPICKLED_NOTE,
     UsageError,
     builtin_factory,
     check_model_fits,
@@ -43,6 +44,7 @@ from heave_gym.evaluation import (
     git_commit,
     json_ready,
     load_policy,
+    needs_unpickling,
     package_versions,
     staleness,
     summarize_metrics,
@@ -114,6 +116,11 @@ def build_parser(prog: str = "heave-gym evaluate") -> argparse.ArgumentParser:
     parser.add_argument(
         "--no-baseline", action="store_true", help="do not evaluate the analytic baseline"
     )
+    parser.add_argument(
+        "--trust-pickled-agents",
+        action="store_true",
+        help="also load a model only unpickling rebuilds (runs code from its file)",
+    )
     return parser
 
 
@@ -137,6 +144,7 @@ def run_evaluation(
     deterministic: bool = True,
     baseline: bool = True,
     command: Sequence[str] | None = None,
+    trust_pickled: bool = False,
 ) -> dict[str, Any]:
     """Evaluate ``policy_name`` (and the baseline) on ``scenarios`` × ``seeds``; the results
     document that ``--out`` writes (see the module docstring)."""
@@ -149,7 +157,7 @@ def run_evaluation(
     check_seeds(seeds)
     if max_steps is not None and max_steps < 1:
         raise UsageError(f"--max-steps {max_steps}: expected a positive number of steps")
-    policy, metadata, label = load_policy(policy_name)
+    policy, metadata, label = load_policy(policy_name, trust_pickled)
     try:
         overrides = restore_env_kwargs(env_kwargs)
     except (TypeError, ValueError) as error:
@@ -181,6 +189,7 @@ def run_evaluation(
         "algo": metadata.get("algo"),
         "trained_env_id": metadata.get("env_id"),
         "stale": stale.note if stale is not None else None,
+        "unpickled": UNPICKLED_NOTE if trust_pickled and needs_unpickling(policy_name) else None,
         "env_kwargs": jsonable_env_kwargs(kwargs),
         "scenarios": names,
         "seeds": list(seeds),
@@ -208,6 +217,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym evaluate") ->
             deterministic=not args.stochastic,
             baseline=not args.no_baseline,
             command=[*prog.split(), *args_list],
+            trust_pickled=args.trust_pickled_agents,
         )
     except UsageError as error:
         print(f"{prog}: {error}", file=sys.stderr)
@@ -217,6 +227,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym evaluate") ->
         return 130
     if document["stale"] is not None:
         print(f"{prog}: warning: {document['policy']}: {document['stale']}", file=sys.stderr)
+    if document["unpickled"] is not None:
+        print(f"{prog}: warning: {document['policy']}: {document['unpickled']}", file=sys.stderr)
     for scenario, by_policy in document["results"].items():
         print(
             f"\n## Scenario {scenario}: seeds {document['seeds']}, env_kwargs "
