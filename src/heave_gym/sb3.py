@@ -459,6 +459,11 @@ def load_model(
 ) -> tuple[Any, dict[str, Any]]:
     """Load a saved agent and the metadata it was saved with.
 
+    This is Stable-Baselines3's ``load``, which unpickles the zip's ``data`` and so runs code
+    from the file: for runs of your own (training resumes with it) and agents you trust.
+    :func:`heave_gym.safe_load.load_agent` rebuilds an agent's policy without unpickling;
+    ``heave-gym evaluate`` and ``heave-gym benchmark`` load through it.
+
     Parameters
     ----------
     path

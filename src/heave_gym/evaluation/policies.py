@@ -28,6 +28,7 @@ __all__ = [
     "BUILTIN_POLICIES",
     "TRUST_FLAG",
     "UNPICKLED_NOTE",
+    "PickledAgentError",
     "PolicyFactory",
     "UsageError",
     "ZeroPolicy",
@@ -63,6 +64,10 @@ PolicyFactory = Callable[[Any], Any]
 class UsageError(ValueError):
     """Bad input to a training run, an evaluation or a benchmark, reported as one line (exit
     code 2) before any work."""
+
+
+class PickledAgentError(UsageError):
+    """A model whose policy only unpickling rebuilds, refused without :data:`TRUST_FLAG`."""
 
 
 class ZeroPolicy:
@@ -182,8 +187,8 @@ def shipped_agent(path: Path) -> str | None:
     return folder.name if folder.parent == Path(directory).resolve() else None
 
 
-def _refusal(name: str, reason: Any) -> UsageError:
-    return UsageError(
+def _refusal(name: str, reason: Any) -> PickledAgentError:
+    return PickledAgentError(
         f"policy {name!r}: refused: {reason}; rebuilding it needs unpickling its model.zip, "
         f"which runs code from the file: pass {TRUST_FLAG} only if you trust its source"
     )
@@ -203,9 +208,9 @@ def load_model_file(
     Raises
     ------
     UsageError
-        Without the rl extra, for a shipped agent that differs from the manifest, for a model
-        only unpickling rebuilds (without ``trust_pickled``; naming :data:`TRUST_FLAG`), or
-        for a file that does not load (naming the policy).
+        Without the rl extra, for a shipped agent that differs from the manifest, or for a
+        file that does not load (naming the policy); :class:`PickledAgentError` for a model
+        only unpickling rebuilds, without ``trust_pickled`` (naming :data:`TRUST_FLAG`).
     """
     shipped = shipped_agent(path)
     if shipped is not None:
@@ -243,8 +248,10 @@ def needs_unpickling(name: str) -> bool:
         return False
     try:
         load_model_file(path, name)
-    except UsageError as error:
-        return TRUST_FLAG in str(error)
+    except PickledAgentError:
+        return True
+    except UsageError:
+        return False
     return False
 
 
