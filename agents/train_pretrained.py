@@ -2,6 +2,7 @@
 
     python agents/train_pretrained.py              # two runs at a time, 480 s each
     python agents/train_pretrained.py --dry-run    # list what it would train
+    python agents/train_pretrained.py --executor ray --address ADDR   # one Ray task per run
 
 The shipped set is :data:`SHIPPED` × :data:`SEEDS`: SAC and PPO on scenarios A, B and C and
 residual SAC on SeaState, three training seeds each, every run single-threaded with the same
@@ -12,6 +13,11 @@ folder beside ``src/heave_gym/pretrained/<name>/`` and renamed into place in one
 (:func:`ship`), with its logs: ``model.zip``, ``metadata.json``, ``evaluations.json`` (the
 periodic evaluation against the analytic baseline) and ``progress.csv`` when SB3 wrote one.
 An agent folder that exists is never retrained (delete it to retrain).
+
+With ``--executor ray`` every run is a Ray task of one CPU (each still single-threaded) on the
+cluster at ``--address`` (a local Ray when none is given), and each is shipped as it finishes;
+the runs are the same as the local executor's. On a cluster every node needs heave_gym and
+this checkout at the same path on storage all nodes share (the runs write into ``runs/``).
 """
 
 from __future__ import annotations
@@ -131,26 +137,53 @@ def _environment() -> dict[str, str]:
     return {**os.environ, **{name: "1" for name in THREAD_VARIABLES}}
 
 
-def run_all(jobs: Sequence[Job], parallel: int, budget: float) -> int:
-    """Train ``jobs``, ``parallel`` at a time, shipping each as it finishes; the number of
-    runs that failed."""
-    pending = list(jobs)
-    running: dict[subprocess.Popen[bytes], Job] = {}
+def run_all(
+    jobs: Sequence[Job],
+    parallel: int,
+    budget: float,
+    *,
+    executor: str = "local",
+    address: str | None = None,
+    runs: Path = RUNS,
+    pretrained: Path = PRETRAINED,
+    extra: Sequence[str] = (),
+) -> int:
+    """Train ``jobs`` (``parallel`` at a time locally; as Ray tasks of one CPU each with
+    ``executor="ray"``), shipping each into ``pretrained`` as it finishes; the number of runs
+    that failed. ``extra`` arguments are appended to every run's command (smoke tests: a
+    ``--timesteps`` cap; not the protocol)."""
+    commands = {job.name: [*command(job, runs=runs, budget=budget), *extra] for job in jobs}
+    by_name = {job.name: job for job in jobs}
     failed = 0
+
+    def finished(name: str, code: int) -> None:
+        nonlocal failed
+        if code == 0:
+            ship(runs / name, pretrained / name)
+            print(f"shipped {name}", flush=True)
+        else:
+            failed += 1
+            print(f"{name}: exit code {code}; rerun to resume", flush=True)
+
+    if executor == "ray":
+        from heave_gym.rl.train import ray_command_runs
+
+        for name in commands:
+            print(f"training {name} (Ray task)", flush=True)
+        for name, code in ray_command_runs(commands, _environment(), str(ROOT), 1, address):
+            finished(name, code)
+        return failed
+    if executor != "local":
+        raise ValueError(f"executor = {executor!r}: expected 'local' or 'ray'")
+    pending = list(commands)
+    running: dict[subprocess.Popen[bytes], str] = {}
     while pending or running:
         while pending and len(running) < parallel:
-            job = pending.pop(0)
-            print(f"training {job.name}", flush=True)
-            process = subprocess.Popen(command(job, budget=budget), env=_environment(), cwd=ROOT)
-            running[process] = job
+            name = pending.pop(0)
+            print(f"training {by_name[name].name}", flush=True)
+            running[subprocess.Popen(commands[name], env=_environment(), cwd=ROOT)] = name
         for process in [p for p in running if p.poll() is not None]:
-            job = running.pop(process)
-            if process.returncode == 0:
-                ship(RUNS / job.name, PRETRAINED / job.name)
-                print(f"shipped {job.name}", flush=True)
-            else:
-                failed += 1
-                print(f"{job.name}: exit code {process.returncode}; rerun to resume", flush=True)
+            finished(running.pop(process), process.returncode)
         time.sleep(1.0)
     return failed
 
@@ -161,6 +194,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--budget", type=float, default=BUDGET_SECONDS,
                         help="CPU s of learning per run (default: the protocol's 480)")  # fmt: skip
     parser.add_argument("--dry-run", action="store_true", help="list the missing runs only")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local processes (default) or one Ray task of one CPU per run "
+                        "(extra distributed)")  # fmt: skip
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster address (--executor ray; default: local)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: expected a positive number of runs")
@@ -171,7 +209,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for job in jobs:
             print(" ".join(command(job, budget=args.budget)))
         return 0
-    return 1 if run_all(jobs, args.jobs, args.budget) else 0
+    failed = run_all(jobs, args.jobs, args.budget, executor=args.executor, address=args.address)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

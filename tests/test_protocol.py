@@ -1,14 +1,20 @@
 """The RL protocol (docs/protocol.md): held-out seeds disjoint from training, one budget for
-every algorithm, and the script that trains the shipped set (not run for real here)."""
+every algorithm, and the script that trains the shipped set (run here only on a 64-step
+smoke run, locally and on a local Ray)."""
 
 from __future__ import annotations
 
+import io
+import json
+import zipfile
 from pathlib import Path
+from typing import Any
 
 import pytest
+import yaml
 from agents import train_pretrained as script
 
-from heave_gym.envs import ENV_IDS
+from heave_gym.envs import ENV_IDS, load_scenario
 from heave_gym.evaluation import EVALUATION_SEEDS, HELD_OUT_SEEDS, TRAIN_EVAL_SEEDS, UsageError
 from heave_gym.rl import hyperparameters as hp
 from heave_gym.rl.train import _check_seeds
@@ -85,3 +91,46 @@ def test_ship_is_whole_or_nothing(tmp_path: Path) -> None:
     assert not list(target.parent.glob(".*partial"))
     with pytest.raises(FileExistsError):
         script.ship(run, target)
+
+
+def _tiny_shipped_set(tmp_path: Path, executor: str) -> tuple[int, Path]:
+    """``run_all`` of one 64-step kinematic PPO run of the shipped set's kind on a 1 s
+    scenario A, into ``tmp_path``; the failures and the shipped folder."""
+    tmp_path.mkdir()
+    scenario = tmp_path / "A_short.yaml"
+    data = load_scenario("A", overrides={"duration": 1.0}).model_dump(mode="json")
+    scenario.write_text(yaml.safe_dump(data))
+    job = script.Job("ppo", "A", 0, {"model": "kinematic", "scenario": str(scenario)})
+    extra = ["--timesteps", "64", "--n-envs", "2", "--eval-freq", "0", "--eval-seeds", "501",
+             "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1"]  # fmt: skip
+    failed = script.run_all([job], 1, 3600.0, executor=executor, runs=tmp_path / "runs",
+                            pretrained=tmp_path / "pretrained", extra=extra)  # fmt: skip
+    return failed, tmp_path / "pretrained" / job.name
+
+
+def _policy_weights(model_zip: Path) -> dict[str, Any]:
+    import torch
+
+    with zipfile.ZipFile(model_zip) as archive, archive.open("policy.pth") as stream:
+        return torch.load(io.BytesIO(stream.read()), weights_only=True)
+
+
+def test_the_shipped_set_trains_on_ray_as_locally(tmp_path: Path) -> None:
+    """``agents/train_pretrained.py --executor ray``: each run a Ray task (a local Ray here),
+    shipped as it finishes, with the same weights as the local executor's run."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("ray", reason="Ray is not installed (extra distributed)")
+    failed_local, local = _tiny_shipped_set(tmp_path / "local", "local")
+    failed_ray, remote = _tiny_shipped_set(tmp_path / "ray", "ray")
+    assert failed_local == failed_ray == 0
+    for folder in (local, remote):
+        assert {"model.zip", "metadata.json", "evaluations.json"} <= {
+            p.name for p in folder.iterdir()}  # fmt: skip
+        metadata = json.loads((folder / "metadata.json").read_text())
+        assert metadata["status"] == "finished" and metadata["timesteps_done"] == 64
+        assert metadata["torch_threads"] == 1
+    weights_local, weights_ray = _policy_weights(local / "model.zip"), _policy_weights(
+        remote / "model.zip")  # fmt: skip
+    assert weights_local.keys() == weights_ray.keys()
+    for name, tensor in weights_local.items():
+        assert bool((tensor == weights_ray[name]).all()), name

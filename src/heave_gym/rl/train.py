@@ -39,7 +39,7 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -851,6 +851,26 @@ def _ray_seed_runs(
     """Each seed's command as a Ray task of ``threads`` CPUs on the cluster at ``address``
     (a local one when None); exit codes by seed. On a cluster every node needs heave_gym
     installed and ``--out`` on storage all nodes share (the runs write there)."""
+    return dict(ray_command_runs(commands, environment, os.getcwd(), threads, address))
+
+
+def ray_command_runs(
+    commands: Mapping[Any, Sequence[str]],
+    environment: Mapping[str, str],
+    cwd: str,
+    cpus: int,
+    address: str | None,
+) -> Iterator[tuple[Any, int]]:
+    """Run each command (a ``heave-gym train`` or ``agents/train.py`` process) as a Ray task
+    of ``cpus`` CPUs in ``cwd``, on the cluster at ``address`` (a local one when None), and
+    yield ``(key, exit code)`` as each finishes, so that a caller can ship a run at once.
+    Closing the generator early (or Ctrl-C) cancels the tasks that have not finished.
+
+    Raises
+    ------
+    UsageError
+        When Ray is not installed.
+    """
     try:
         import ray
     except ImportError:
@@ -859,15 +879,18 @@ def _ray_seed_runs(
         ) from None
     if not ray.is_initialized():
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=True)
-    task = ray.remote(num_cpus=threads)(_run_command)
-    cwd = os.getcwd()
-    refs = {seed: task.remote(command, environment, cwd) for seed, command in commands.items()}
+    task = ray.remote(num_cpus=cpus)(_run_command)
+    keys = {task.remote(list(command), dict(environment), cwd): key
+            for key, command in commands.items()}  # fmt: skip
+    pending = list(keys)
     try:
-        return {seed: int(ray.get(ref)) for seed, ref in refs.items()}
-    except KeyboardInterrupt:
-        for ref in refs.values():
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                yield keys[ref], int(ray.get(ref))
+    finally:
+        for ref in pending:
             ray.cancel(ref)
-        raise
 
 
 def _checked_seeds(args: argparse.Namespace) -> list[int]:
