@@ -34,3 +34,42 @@ def test_installed_package_has_a_current_marker() -> None:
     root = Path(heave_gym.__file__).parent
     marker = root / "model" / "__pycache__" / _numba_cache._MARKER
     assert marker.read_text().strip() == _numba_cache._sources_digest()
+
+
+def _fresh_kernel(module: str) -> object:
+    """A new jitted function that claims to live in ``module`` (never cached: it compiles)."""
+    from numba import njit
+
+    def kernel(x: float) -> float:
+        return 2.0 * x
+
+    kernel.__module__ = module
+    return njit(kernel)
+
+
+def test_a_first_compile_is_announced_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    monkeypatch.setenv(_numba_cache.ANNOUNCE_VARIABLE, "1")
+    out = io.StringIO()
+    _numba_cache.announce_first_compile(out)
+    _fresh_kernel("not_heave_gym.elsewhere")(1.0)  # another package's compile: no word
+    assert out.getvalue() == ""
+    assert _fresh_kernel("heave_gym.model.fake")(1.0) == 2.0
+    assert _fresh_kernel("heave_gym.sim.fake")(2.0) == 4.0
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 1, lines  # one line per process, however many kernels compile
+    assert "compiling the physics kernels once for this machine" in lines[0]
+    assert _numba_cache.COLD_COMPILE_TIME in lines[0]
+
+
+def test_no_announcement_into_a_pipe_unless_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    monkeypatch.delenv(_numba_cache.ANNOUNCE_VARIABLE, raising=False)
+    out = io.StringIO()  # not a terminal: a test's or a log's stderr
+    _numba_cache.announce_first_compile(out)
+    _fresh_kernel("heave_gym.model.fake_pipe")(1.0)
+    assert out.getvalue() == ""
+    monkeypatch.setenv(_numba_cache.ANNOUNCE_VARIABLE, "0")
+    assert not _numba_cache._should_announce(out)

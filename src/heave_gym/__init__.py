@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from heave_gym._numba_cache import purge_stale_caches
+from heave_gym._numba_cache import announce_first_compile, purge_stale_caches
 
 purge_stale_caches()  # before any compiled module is imported
+announce_first_compile()  # one line on a terminal while a fresh install compiles
 
 __version__ = "0.3.0"  # bumped when the dynamics change: shipped agents then count as stale
 

@@ -10,11 +10,20 @@ from the one stored beside the caches, delete the package's cache files before n
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 from pathlib import Path
+from typing import Any, TextIO
 
 _PACKAGE = Path(__file__).resolve().parent
 _COMPILED_DIRS = ("model", "control", "sim", "envs")
 _MARKER = "heave_gym_sources.sha256"
+
+COLD_COMPILE_TIME = "about a minute"
+"""What a first compile of one env's kernels costs on a 2-core machine, as said to the user
+(measured by ``benchmarks/cold_start.py``; the README quotes its figures)."""
+ANNOUNCE_VARIABLE = "HEAVE_GYM_ANNOUNCE_COMPILE"
+"""``1``: announce a first compile even when stderr is not a terminal; ``0``: never."""
 
 
 def _sources_digest() -> str:
@@ -46,3 +55,42 @@ def purge_stale_caches() -> None:
         except OSError:
             # a read-only install: numba then cannot write caches there either
             continue
+
+
+def _should_announce(stream: TextIO) -> bool:
+    setting = os.environ.get(ANNOUNCE_VARIABLE, "")
+    if setting in ("0", "1"):
+        return setting == "1"
+    # a terminal only: a pipe (a test, a log) gets no extra line on stderr
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def announce_first_compile(stream: TextIO | None = None) -> None:
+    """Print one line when this process first compiles one of heave_gym's kernels (numba
+    found no cached copy): a fresh install compiles for a minute or more, and without a word
+    the wait looks like a hang. Later processes load the kernels from numba's cache."""
+    from numba.core import event
+
+    class _FirstCompile(event.Listener):
+        said = False
+
+        def on_start(self, ev: Any) -> None:
+            if self.said:
+                return
+            function = getattr(ev.data.get("dispatcher"), "py_func", None)
+            if not str(getattr(function, "__module__", "")).startswith("heave_gym."):
+                return
+            out = stream if stream is not None else sys.stderr
+            self.said = True
+            if _should_announce(out):
+                print(
+                    "heave_gym: compiling the physics kernels once for this machine "
+                    f"({COLD_COMPILE_TIME}; later runs load them from numba's cache)",
+                    file=out,
+                    flush=True,
+                )
+
+        def on_end(self, ev: Any) -> None:
+            pass
+
+    event.register("numba:compile", _FirstCompile())
