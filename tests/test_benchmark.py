@@ -398,28 +398,48 @@ def test_two_jobs_with_a_model_path_finish(tmp_path: Path) -> None:
     assert "benchmark: 2/2 cells (100 %)" in result.stderr
 
 
-def test_ctrl_c_prints_one_line(tmp_path: Path) -> None:
-    """SIGINT after the first cell is written: 80 cells keep the run going until the signal
-    arrives (with a few, the run could end first and return 0)."""
+def _cell_count(out: Path) -> int:
+    return len(list((out / "cells").glob("*.json"))) if (out / "cells").is_dir() else 0
+
+
+@pytest.mark.parametrize("presses", [1, 2])
+def test_ctrl_c_stops_the_workers_at_once(tmp_path: Path, presses: int) -> None:
+    """Ctrl-C as a terminal sends it, to the whole process group (the parent and its workers),
+    a second one 50 ms later: no cell starts after it (at most the ``--jobs`` cells in progress
+    may have finished writing meanwhile), the workers are gone within seconds, exit 130, one
+    line. 80 cells keep the run going until the signal arrives; before the fix the pool went on
+    computing the queued cells (all of them when the signal hit outside the pool's wait)."""
     out = tmp_path / "out"
     seeds = [str(seed) for seed in range(1, 41)]
     process = subprocess.Popen(
         [sys.executable, "-m", "heave_gym.benchmark", "--out", str(out), "--scenarios", "A",
          "--policies", *POLICIES, "--seeds", *seeds, "--jobs", "2"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
-    _wait_for_a_cell(process, out)
-    workers = _descendants(process.pid)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
+    try:
+        _wait_for_a_cell(process, out)
+        time.sleep(1.0)  # a few cells on: the pool's queue is full
+        workers = _descendants(process.pid)
+        before = _cell_count(out)
+        os.killpg(process.pid, signal.SIGINT)
+        signalled = time.monotonic()
+        if presses == 2:
+            time.sleep(0.05)
+            os.killpg(process.pid, signal.SIGINT)
+        _, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
     interrupted = [line for line in stderr.splitlines() if "interrupted" in line]
     assert len(interrupted) == 1 and "the same command resumes" in interrupted[0], stderr
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
-        time.sleep(0.1)
+    assert before < 80 and _cell_count(out) <= before + 2, (before, _cell_count(out))
+    while time.monotonic() < signalled + 5 and any(_alive(pid) for pid in workers):
+        time.sleep(0.05)
     assert not [pid for pid in workers if _alive(pid)]
+    time.sleep(0.5)  # nothing left behind writes on
+    assert _cell_count(out) <= before + 2
 
 
 def test_workers_start_with_the_thread_count(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -114,6 +116,12 @@ def default_policies() -> tuple[str, ...]:
     return (*BUILTIN_POLICIES, *agents)
 
 
+def _ignore_interrupts() -> None:
+    """Ignore SIGINT from now on (the command is exiting; the workers are already stopped)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``heave-gym benchmark``; returns the exit code."""
     args = build_parser().parse_args(argv)
@@ -141,6 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"heave-gym benchmark: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        _ignore_interrupts()  # a second Ctrl-C while exiting prints no traceback
+        progress.close()  # the last count before the line that says why the run ended
         print(
             f"\nheave-gym benchmark: interrupted; the finished cells are kept in {args.out}, "
             "the same command resumes",

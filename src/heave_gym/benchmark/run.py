@@ -85,6 +85,8 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"
 """Read by torch, BLAS and numba when a worker imports them: set before the worker starts."""
 PARENT_POLL = 0.5
 """Seconds between a worker's checks that its parent is alive."""
+STOP_TIMEOUT = 5.0
+"""Seconds a stopped worker is given to exit after SIGTERM before it is killed."""
 
 
 class BenchmarkError(UsageError):
@@ -424,9 +426,27 @@ def _watch_parent(parent: int) -> None:
 
 
 def _worker_start(parent: int) -> None:
-    """Runs first in each worker: Ctrl-C is the parent's to handle; exit with the parent."""
+    """Runs first in each worker: exit with the parent (Ctrl-C is already ignored: the worker
+    inherits it from :func:`_sigint_ignored`, so it holds while the worker imports too)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT inside (in the main thread; elsewhere Python delivers no signals).
+
+    A terminal's Ctrl-C goes to the whole process group: a worker started inside inherits the
+    ignored disposition through ``exec``, so it never dies of a KeyboardInterrupt while it
+    imports (before :func:`_worker_start` runs); the parent stops the workers itself."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextlib.contextmanager
@@ -444,29 +464,43 @@ def _worker_environment(threads: int) -> Iterator[None]:
                 os.environ[name] = value
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        process.terminate()  # a cell in progress is lost; its file is never half-written
+def _stop(pool: ProcessPoolExecutor, processes: Sequence[multiprocessing.process.BaseProcess]
+          ) -> None:  # fmt: skip
+    """Stop the pool now: cancel the cells not started, terminate the workers (a cell in
+    progress is lost; its file is never half-written) and reap them, bounded in time.
+
+    ``processes`` is the pool's workers, taken before: ``shutdown`` clears the pool's table.
+    A second Ctrl-C meanwhile is ignored, so the cleanup always completes."""
+    with _sigint_ignored():
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        deadline = time.monotonic() + STOP_TIMEOUT
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join(STOP_TIMEOUT)
 
 
 def _pooled(jobs_args: list[Job], jobs: int, threads: int) -> Iterator[tuple[Cell, dict[str, Any]]]:
     context = multiprocessing.get_context("spawn")  # never fork a parent that loaded torch
-    with _worker_environment(threads):
+    with _worker_environment(threads), _sigint_ignored():  # the workers start ignoring Ctrl-C
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context,
                                    initializer=_worker_start, initargs=(os.getpid(),))  # fmt: skip
-        try:
-            pending: dict[Future[dict[str, Any]], Cell] = {
-                pool.submit(_run_cell_job, args): args[0] for args in jobs_args
-            }
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    yield pending.pop(future), future.result()
-        except BaseException:
-            _stop(pool)
-            raise
-        pool.shutdown(wait=True)
+        pending: dict[Future[dict[str, Any]], Cell] = {
+            pool.submit(_run_cell_job, args): args[0] for args in jobs_args
+        }  # the pool starts its workers in submit (spawn: all of them by the jobs-th)
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+    try:
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                yield pending.pop(future), future.result()
+    except BaseException:  # Ctrl-C, a failed cell, or the consumer closing the generator
+        _stop(pool, processes)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _execute(
@@ -588,10 +622,18 @@ def run_benchmark(
          identities[cell.key])
         for cell in todo
     ]  # fmt: skip
-    for cell, record in _execute(jobs_args, jobs, executor, address, worker_threads):
-        done[cell.key] = record
-        if progress:
-            progress(len(done), total)
+    executed = _execute(jobs_args, jobs, executor, address, worker_threads)
+    try:
+        for cell, record in executed:
+            done[cell.key] = record
+            if progress:
+                progress(len(done), total)
+    finally:
+        # closed now, not when garbage collected: a Ctrl-C raised in this loop's body (not in
+        # the pool's wait) stops the workers at once, not at exit after every cell has run
+        close = getattr(executed, "close", None)
+        if close is not None:
+            close()
     records = [done[cell.key] for cell in config.cells()]
     results = results_document(config, records, command)
     first = split_records(records, config.splits[0])  # the per-scenario tables and plots
