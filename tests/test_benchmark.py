@@ -201,6 +201,101 @@ def test_bad_input_stops_with_one_line(
     )
 
 
+def _refused(capsys: pytest.CaptureFixture[str], out: Path, *extra: str) -> str:
+    """The one line ``heave-gym benchmark`` (in process) refuses ``extra`` with, before any
+    cell."""
+    assert benchmark.cli.main(["--out", str(out), *extra]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert not list(out.glob("cells/*.json"))
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--policies", "analytic", "sac_A_s1", "sac_A_s1"), "'sac_A_s1' given more than once"),
+        (("--scenarios", "A", "A"), "--scenarios ['A', 'A']: 'A' given more than once"),
+    ],
+)
+def test_a_repeated_name_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: tuple[str, ...], message: str
+) -> None:
+    """Each name's cells would enter every interval twice (n = 4 from two seeds)."""
+    line = _refused(capsys, tmp_path / "out", *extra, "--seeds", "1000", "1001")
+    assert message in line and "counted twice" in line
+
+
+def test_two_names_of_one_model_file_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run folder and its model.zip are one policy (refused before the model loads)."""
+    run = tmp_path / "k" / "x"
+    run.mkdir(parents=True)
+    (run / "model.zip").write_bytes(b"not loaded before the check")
+    line = _refused(capsys, tmp_path / "out", "--policies", str(run), str(run / "model.zip"))
+    assert f"{str(run)!r} and {str(run / 'model.zip')!r} (one model file)" in line
+
+
+def test_model_paths_that_flatten_alike_get_their_own_cells(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``k/x/model.zip`` and ``k/x_model.zip`` flattened to one name: the second cell
+    overwrote the first. Each path's cells now carry a hash of its resolved path."""
+    (tmp_path / "k" / "x").mkdir(parents=True)
+    first, second = tmp_path / "k" / "x" / "model.zip", tmp_path / "k" / "x_model.zip"
+    first.write_bytes(b"one")
+    second.write_bytes(b"two")
+    config = benchmark.BenchmarkConfig(("A",), ("none", str(first), str(second)), (1000,))
+    keys = benchmark.run.cell_identities(config)
+    assert len(keys) == len(config.cells()) == 3
+    assert sorted(keys) == sorted(cell.key for cell in config.cells())
+    stems = sorted(key.split("__")[0].split("+")[0] for key in keys)
+    assert stems == ["k_x_model.zip", "none", "x_model.zip"]
+    # the hash is of the resolved path: a relative spelling names the same cells
+    monkeypatch.chdir(tmp_path)
+    assert benchmark.Cell("k/x/model.zip", "A", 1000).key == config.cells()[1].key
+    assert benchmark.Cell("k/../k/x", "A", 1000).key == config.cells()[1].key
+
+
+def test_an_agent_with_no_cell(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A trained agent runs only on its own scenario: alone on another, nothing runs and the
+    command refuses; beside a built-in, one line says so and the report is written."""
+    line = _refused(capsys, tmp_path / "alone", "--policies", "sac_B_s1", "--scenarios", "A",
+                    "--seeds", "1")  # fmt: skip
+    assert "no cell to run" in line and "sac_B_s1: B" in line
+    config = benchmark.BenchmarkConfig(("A",), ("none", "sac_B_s1"), (11,))
+    results = benchmark.run_benchmark(config, tmp_path / "beside")
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert [line for line in lines if "sac_B_s1" in line] == [
+        "heave-gym benchmark: sac_B_s1 runs only on its own scenario B, not on --scenarios "
+        "['A']; it has no cell"
+    ]
+    assert [cell["policy"] for cell in results["cells"]] == ["none"]
+    assert (tmp_path / "beside" / "report.md").is_file()
+
+
+def test_the_two_tiers_keep_their_cells_in_one_out(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Alternating ``--model`` into one ``--out`` evicted the other tier's cells (one key)."""
+    out = tmp_path / "out"
+    tiers = {model: benchmark.BenchmarkConfig(("A",), ("none",), (11,), model)
+             for model in ("hydraulic", "kinematic")}  # fmt: skip
+    first = {model: benchmark.run_benchmark(config, out) for model, config in tiers.items()}
+    assert len(list((out / "cells").glob("*.json"))) == 2
+    assert len(list((out / "series").glob("*.npz"))) == 2  # each tier's plots draw its own
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a finished cell was recomputed")
+
+    monkeypatch.setattr(benchmark.run, "run_cell", refuse)
+    for model, config in tiers.items():
+        again = benchmark.run_benchmark(config, out)
+        assert again["reused"] == 1 and again["cells"] == first[model]["cells"]
+    assert first["hydraulic"]["cells"] != first["kinematic"]["cells"]
+
+
 def test_model_file_that_does_not_load(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     broken = tmp_path / "model.zip"

@@ -60,11 +60,11 @@ DECADES_FOR_LOG = 30.0
 """A metric whose values span at least this ratio is drawn on a log axis."""
 
 
-def cell_key(policy: str, scenario: str, seed: int) -> str:
-    """The file stem of a cell (as :attr:`heave_gym.benchmark.run.Cell.key`)."""
+def cell_key(policy: str, scenario: str, seed: int, model: str = "hydraulic") -> str:
+    """The file stem of a cell's series (as :attr:`heave_gym.benchmark.run.Cell.series_key`)."""
     from heave_gym.benchmark.run import Cell
 
-    return Cell(policy, scenario, seed).key
+    return Cell(policy, scenario, seed, model=model).series_key
 
 
 def short_name(policy: str) -> str:
@@ -120,7 +120,8 @@ def make_plots(config: BenchmarkConfig, records: list[dict[str, Any]], out: Path
     policies_on = {scenario: config.policies_on(scenario) for scenario in config.scenarios}
     names = [summary_figure(records, config.scenarios, policies_on, primary, styles, out)]
     for scenario in config.scenarios:
-        name = series_figure(scenario, policies_on[scenario], config.seeds[0], styles, out)
+        name = series_figure(scenario, policies_on[scenario], config.seeds[0], styles, out,
+                             config.model)  # fmt: skip
         if name is not None:
             names.append(name)
         names.append(metrics_figure(records, scenario, policies_on[scenario], styles, out))
@@ -250,13 +251,19 @@ def _error(stat: Statistic) -> tuple[float, float] | None:
 
 
 def series_figure(
-    scenario: str, policies: Sequence[str], seed: int, styles: PolicyStyles, out: Path
+    scenario: str,
+    policies: Sequence[str],
+    seed: int,
+    styles: PolicyStyles,
+    out: Path,
+    model: str = "hydraulic",
 ) -> str | None:
-    """``series_<scenario>.png`` from the kept series of ``seed``; None if none was kept."""
+    """``series_<scenario>.png`` from the kept series of ``seed`` at tier ``model``; None if
+    none was kept."""
     plt = _pyplot()
     series = {}
     for policy in policies:
-        path = out / "series" / f"{cell_key(policy, scenario, seed)}.npz"
+        path = out / "series" / f"{cell_key(policy, scenario, seed, model)}.npz"
         if path.is_file():
             with np.load(path) as data:
                 series[policy] = {key: data[key] for key in data.files}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import io
 import json
@@ -48,6 +49,7 @@ from heave_gym.benchmark.statistics import results_csv, results_document
 from heave_gym.benchmark.summary import primary_metrics, split_records
 from heave_gym.benchmark.video import check_video, make_videos
 from heave_gym.evaluation import (
+    BUILTIN_POLICIES,
     UsageError,
     check_model_spaces,
     check_seeds,
@@ -56,6 +58,7 @@ from heave_gym.evaluation import (
     json_ready,
     load_model_file,
     model_path,
+    pretrained_agents,
     write_atomic,
 )
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits, split_env_kwargs
@@ -83,6 +86,12 @@ SERIES_KEYS = ("time", "tool_point", "tool_point_ref", "pendulum_angle", "platfo
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMBA_NUM_THREADS")  # fmt: skip
 """Read by torch, BLAS and numba when a worker imports them: set before the worker starts."""
+DEFAULT_MODEL = "hydraulic"
+"""The model tier a benchmark runs at unless told (``--model``)."""
+PATH_HASH_CHARACTERS = 12
+"""Hex digits of a model path's hash in its cells' names (48 bits)."""
+PATH_STEM_CHARACTERS = 60
+"""Longest readable part of a model path in its cells' names (a file name has 255 bytes)."""
 PARENT_POLL = 0.5
 """Seconds between a worker's checks that its parent is alive."""
 STOP_TIMEOUT = 5.0
@@ -93,26 +102,60 @@ class BenchmarkError(UsageError):
     """Bad benchmark input, reported as one line before any rollout."""
 
 
+def _safe(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)
+
+
+@functools.cache
+def _path_stem(policy: str, cwd: str) -> str:
+    path = Path(cwd, model_path(policy) or policy).resolve()  # a run folder: its model.zip
+    digest = hashlib.sha256(str(path).encode()).hexdigest()[:PATH_HASH_CHARACTERS]
+    return f"{_safe(f'{path.parent.name}_{path.name}')[-PATH_STEM_CHARACTERS:]}+{digest}"
+
+
+def policy_stem(policy: str) -> str:
+    """A policy's part of a cell file's name: a built-in's or a shipped agent's name as it is;
+    for a model path, the model file's folder and name (``x_model.zip``, at most
+    :data:`PATH_STEM_CHARACTERS`), ``+`` and a short hash of its resolved path, so two model
+    files never share a name (``k/x/model.zip`` and ``k/x_model.zip`` once both flattened to
+    ``k_x_model.zip``) and two spellings of one file share it."""
+    if policy in BUILTIN_POLICIES or policy in pretrained_agents():
+        return policy
+    return _path_stem(policy, os.getcwd())
+
+
 @dataclass(frozen=True)
 class Cell:
-    """One rollout: a policy on a scenario with a seed, in a robustness split."""
+    """One rollout: a policy on a scenario with a seed, in a robustness split, at a model
+    tier."""
 
     policy: str
     scenario: str
     seed: int
     split: str = DEFAULT_SPLITS[0]
+    model: str = DEFAULT_MODEL
 
     @property
     def key(self) -> str:
-        """The cell file's name: ``policy__scenario__seed``, ``__split`` appended for a
-        split other than nominal (so nominal cells of earlier runs keep their names)."""
-        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in self.policy)
-        suffix = "" if self.split == DEFAULT_SPLITS[0] else f"__{self.split}"
-        return f"{safe}__{self.scenario}__{self.seed}{suffix}"
+        """The cell file's name: ``policy__scenario__seed`` (the policy as
+        :func:`policy_stem`), ``__split`` appended for a split other than nominal and
+        ``__model`` for a tier other than hydraulic (so the nominal hydraulic cells of
+        earlier runs keep their names, and the two tiers' cells share a folder)."""
+        split = "" if self.split == DEFAULT_SPLITS[0] else f"__{self.split}"
+        tier = "" if self.model == DEFAULT_MODEL else f"__{self.model}"
+        return f"{policy_stem(self.policy)}__{self.scenario}__{self.seed}{split}{tier}"
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """The env arguments the cell runs with: the policy's own with the split laid over
+        them (:mod:`heave_gym.evaluation.splits`), at the cell's model tier."""
+        own = split_env_kwargs([self.split], self.scenario, agent_env_kwargs(self.policy))
+        return {**own[self.split], "model": self.model}
 
     @property
     def series_key(self) -> str:
-        """The ``series/`` file's name: only the first split keeps series, so no split."""
+        """The ``series/`` file's name: only the first split keeps series, so no split (the
+        tier stays: each tier's plots draw its own series)."""
         return dataclasses.replace(self, split=DEFAULT_SPLITS[0]).key
 
 
@@ -123,14 +166,14 @@ class BenchmarkConfig:
     scenarios: tuple[str, ...]
     policies: tuple[str, ...]
     seeds: tuple[int, ...]
-    model: str = "hydraulic"
+    model: str = DEFAULT_MODEL
     splits: tuple[str, ...] = DEFAULT_SPLITS
 
     def cells(self) -> list[Cell]:
         """Every (split, policy, scenario, seed); a trained agent runs only on its own
         scenario, every policy on every split."""
         return [
-            Cell(policy, scenario, seed, split)
+            Cell(policy, scenario, seed, split, self.model)
             for split in self.splits
             for scenario in self.scenarios
             for policy in self.policies_on(scenario)
@@ -140,15 +183,6 @@ class BenchmarkConfig:
     def policies_on(self, scenario: str) -> list[str]:
         """The policies that run on ``scenario``."""
         return [p for p in self.policies if agent_scenario(p) in (None, scenario)]
-
-    def env_kwargs(
-        self, policy: str, scenario: str, split: str = DEFAULT_SPLITS[0]
-    ) -> dict[str, Any]:
-        """The env arguments ``policy`` is evaluated with on ``scenario`` in ``split``: its
-        own with the split laid over them (:mod:`heave_gym.evaluation.splits`), at this
-        model tier."""
-        own = split_env_kwargs([split], scenario, agent_env_kwargs(policy))[split]
-        return {**own, "model": self.model}
 
 
 # --- validation -----------------------------------------------------------------------------
@@ -170,12 +204,11 @@ def _check_models(config: BenchmarkConfig) -> None:
 
     for policy in config.policies:
         path = model_path(policy)
-        if path is None:
+        scenarios = [s for s in config.scenarios if policy in config.policies_on(s)]
+        if path is None or not scenarios:
             continue
         model, _ = load_model_file(path, policy)
-        for scenario in config.scenarios:
-            if agent_scenario(policy) not in (None, scenario):
-                continue
+        for scenario in scenarios:
             kwargs = {**agent_env_kwargs(policy), "model": config.model}
             env_id = env_id_of(scenario)
             env = gym.make(env_id, **kwargs)
@@ -185,9 +218,45 @@ def _check_models(config: BenchmarkConfig) -> None:
                 env.close()
 
 
+def _policy_identity(policy: str) -> str:
+    """What a policy name stands for: a built-in's name, else its model file's resolved path
+    (a shipped agent's name, its path and its run folder are one policy)."""
+    path = model_path(policy)
+    return policy if path is None else str(path.resolve())
+
+
+def _check_distinct(flag: str, names: Sequence[str], identity: Callable[[str], str]) -> None:
+    """Refuse a name given twice (or two names for one thing): its cells would be counted
+    twice in every interval, as a repeated seed would."""
+    first: dict[str, str] = {}
+    for name in names:
+        same = first.setdefault(identity(name), name)
+        if same != name or list(names).count(name) > 1:
+            what = repr(name) if same == name else f"{same!r} and {name!r} (one model file)"
+            raise BenchmarkError(
+                f"{flag} {list(names)}: {what} given more than once; its cells would be "
+                "counted twice in every interval"
+            )
+
+
+def _idle_agents(config: BenchmarkConfig) -> dict[str, str | None]:
+    """The trained agents with no cell (each runs only on its own scenario), and their
+    scenarios; refuses a run with no cell at all."""
+    idle = {policy: agent_scenario(policy) for policy in config.policies
+            if not any(policy in config.policies_on(s) for s in config.scenarios)}  # fmt: skip
+    if not config.cells():
+        raise BenchmarkError(
+            f"--policies {list(config.policies)} with --scenarios {list(config.scenarios)}: no "
+            "cell to run; a trained agent runs only on its own scenario ("
+            + ", ".join(f"{policy}: {scenario}" for policy, scenario in idle.items())
+            + ")"
+        )
+    return idle
+
+
 def validate(config: BenchmarkConfig, out: Path, jobs: int = 1) -> None:
     """Stop before any rollout on a bad scenario, policy, model file, seed, job count or
-    output folder."""
+    output folder, on a repeated scenario or policy, or with no cell to run."""
     known = set(SCENARIO_OF_ID.values())
     for scenario in config.scenarios:
         if scenario not in known:
@@ -198,10 +267,12 @@ def validate(config: BenchmarkConfig, out: Path, jobs: int = 1) -> None:
         primary_metrics(config.scenarios)
     except ValueError as error:
         raise BenchmarkError(str(error)) from None
+    _check_distinct("--scenarios", config.scenarios, str)
     for policy in config.policies:
         error = unknown_policy(policy)
         if error is not None:
             raise BenchmarkError(str(error))
+    _check_distinct("--policies", config.policies, _policy_identity)
     try:
         check_seeds(config.seeds)
     except UsageError as error:
@@ -215,8 +286,15 @@ def validate(config: BenchmarkConfig, out: Path, jobs: int = 1) -> None:
         raise BenchmarkError(f"--splits {list(config.splits)}: expected distinct split names")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise BenchmarkError(f"--jobs {jobs!r}: expected a positive number of worker processes")
+    idle = _idle_agents(config)
     _check_models(config)
     _check_out(out)
+    for policy, scenario in idle.items():  # the run goes on without them: said, not refused
+        print(
+            f"heave-gym benchmark: {policy} runs only on its own scenario {scenario}, not on "
+            f"--scenarios {list(config.scenarios)}; it has no cell",
+            file=sys.stderr,
+        )
 
 
 def env_id_of(scenario: str) -> str:
@@ -250,7 +328,7 @@ def cell_identities(config: BenchmarkConfig) -> dict[str, dict[str, Any]]:
     policy_files: dict[str, str | None] = {}
     out: dict[str, dict[str, Any]] = {}
     for cell in config.cells():
-        kwargs = config.env_kwargs(cell.policy, cell.scenario, cell.split)
+        kwargs = cell.env_kwargs
         settings = json_ready(kwargs)
         probe = json.dumps([cell.scenario, settings], sort_keys=True, default=str)
         if probe not in hashes:
@@ -297,7 +375,7 @@ def _kind_error(name: str, kind: str, value: Any) -> str | None:
 
 
 def check_cell(
-    data: Any, cell: Cell, model: str, identity: Mapping[str, Any]
+    data: Any, cell: Cell, identity: Mapping[str, Any]
 ) -> tuple[dict[str, Any] | None, str | None]:
     """A stored cell's record if it is whole and is this cell, else ``(None, why not)``."""
     if not isinstance(data, dict):
@@ -308,8 +386,8 @@ def check_cell(
             return None, "no record of what determines it"
         changed = sorted(k for k in set(stored) | set(identity) if stored.get(k) != identity.get(k))
         return None, f"recorded with other {', '.join(changed)}"
-    own = {"policy": cell.policy, "scenario": cell.scenario, "seed": cell.seed, "model": model,
-           "split": cell.split}  # fmt: skip
+    own = {"policy": cell.policy, "scenario": cell.scenario, "seed": cell.seed,
+           "model": cell.model, "split": cell.split}  # fmt: skip
     for key, value in own.items():
         if data.get(key) != value or isinstance(data.get(key), bool):
             return None, f"{key} = {data.get(key)!r}, expected {value!r} (another cell's file?)"
@@ -327,7 +405,7 @@ def check_cell(
 
 
 def _read_cell(
-    path: Path, cell: Cell, model: str, identity: Mapping[str, Any]
+    path: Path, cell: Cell, identity: Mapping[str, Any]
 ) -> tuple[dict[str, Any] | None, str | None]:
     if not path.is_file():
         return None, None  # not run yet: nothing to say
@@ -335,7 +413,7 @@ def _read_cell(
         data = json.loads(path.read_bytes().decode("utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as error:
         return None, f"unreadable ({type(error).__name__})"
-    return check_cell(data, cell, model, identity)
+    return check_cell(data, cell, identity)
 
 
 def _series_ok(path: Path) -> str | None:
@@ -356,17 +434,15 @@ def _series_ok(path: Path) -> str | None:
 # --- one cell -------------------------------------------------------------------------------
 def run_cell(
     cell: Cell,
-    model: str,
     out: Path,
     keep_series: bool,
     identity: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Roll out one cell through ``gym.make`` (the policy's env arguments with the cell's
-    split laid over them) and store its metrics (and series)."""
+    split laid over them, at the cell's model tier) and store its metrics (and series)."""
     import gymnasium as gym
 
-    own = split_env_kwargs([cell.split], cell.scenario, agent_env_kwargs(cell.policy))
-    env = gym.make(env_id_of(cell.scenario), **{**own[cell.split], "model": model})
+    env = gym.make(env_id_of(cell.scenario), **cell.env_kwargs)
     try:
         policy = make_policy(cell.policy, env)
         episode = record_episode(env, policy, seed=cell.seed)
@@ -376,7 +452,7 @@ def run_cell(
         "policy": cell.policy,
         "scenario": cell.scenario,
         "seed": cell.seed,
-        "model": model,
+        "model": cell.model,
         "split": cell.split,
         **episode_metrics(episode).as_dict(),
     }
@@ -409,12 +485,12 @@ def _save_series(path: Path, episode: Episode) -> None:
     write_atomic(path, buffer.getvalue())
 
 
-Job = tuple[Cell, str, str, bool, dict[str, Any]]
+Job = tuple[Cell, str, bool, dict[str, Any]]
 
 
 def _run_cell_job(args: Job) -> dict[str, Any]:
-    cell, model, out, keep_series, identity = args
-    return run_cell(cell, model, Path(out), keep_series, identity)
+    cell, out, keep_series, identity = args
+    return run_cell(cell, Path(out), keep_series, identity)
 
 
 # --- workers --------------------------------------------------------------------------------
@@ -540,7 +616,7 @@ def _stored_cells(
     todo: list[Cell] = []
     for cell in config.cells():
         path = out / "cells" / f"{cell.key}.json"
-        record, problem = _read_cell(path, cell, config.model, identities[cell.key])
+        record, problem = _read_cell(path, cell, identities[cell.key])
         if record is not None and _representative(cell, config, representative):
             problem = _series_ok(out / "series" / f"{cell.series_key}.npz")
             record = None if problem else record
@@ -618,7 +694,7 @@ def run_benchmark(
     if progress:
         progress(len(done), total)
     jobs_args: list[Job] = [
-        (cell, config.model, str(out), _representative(cell, config, representative),
+        (cell, str(out), _representative(cell, config, representative),
          identities[cell.key])
         for cell in todo
     ]  # fmt: skip
