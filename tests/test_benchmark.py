@@ -322,6 +322,33 @@ def test_out_that_is_a_file(tmp_path: Path) -> None:
     assert "not writable" in result.stderr and str(target) in result.stderr
 
 
+def test_a_write_probe_never_meets_another_process_s(tmp_path: Path) -> None:
+    """Two processes checking one --out both wrote and removed ``.write-test``: one removed the
+    other's, which then failed "not writable (No such file or directory)" (6 in 3000). Each
+    probe now has a name of its own: another's probe in the folder (here one that cannot be
+    written over, a folder under the old name) and many concurrent checks never collide."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    out = tmp_path / "out"
+    for folder in (out, out / "cells"):
+        (folder / ".write-test").mkdir(parents=True)
+    benchmark.run._check_out(out)
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(lambda _: benchmark.run._check_out(out), range(2000)))
+    assert sorted(p.name for p in out.rglob("*")) == [".write-test", ".write-test", "cells"]
+
+
+def test_empty_out_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                              monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+    """``--out ""`` wrote the report into the current directory."""
+    monkeypatch.chdir(tmp_path)
+    assert benchmark.cli.main(["--out", "", "--scenarios", "A", "--policies", "none"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "heave-gym benchmark: --out '': expected a folder path"
+    ]
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.expensive
 def test_ray_executor_matches_local(finished: tuple[Path, dict], tmp_path: Path) -> None:
     pytest.importorskip("ray")

@@ -128,3 +128,50 @@ def test_recorded_version_is_the_running_code_s() -> None:
     from heave_gym.evaluation.records import package_versions
 
     assert package_versions()["heave_gym"] == heave_gym.__version__
+
+
+def _evaluate(out: str, capsys: pytest.CaptureFixture[str]) -> tuple[int, list[str]]:
+    from heave_gym.rl import evaluate
+
+    code = evaluate.main(["none", "--scenarios", "A", "--seeds", "1", "--max-steps", "20",
+                          "--no-baseline", "--out", out])  # fmt: skip
+    return code, capsys.readouterr().err.strip().splitlines()
+
+
+@pytest.mark.parametrize("case", ["a directory", "under a file", "empty"])
+def test_evaluate_refuses_a_bad_out_before_the_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, case: str
+) -> None:
+    """The whole evaluation ran, then IsADirectoryError or FileExistsError lost it: the path is
+    now checked first (one line, exit 2, no rollout)."""
+    from heave_gym.rl import evaluate
+
+    (tmp_path / "a-file").write_text("x")
+    out = {"a directory": str(tmp_path), "under a file": str(tmp_path / "a-file" / "r.json"),
+           "empty": ""}[case]  # fmt: skip
+
+    def no_work(*args: object, **kwargs: object) -> None:
+        raise AssertionError("evaluated before --out was checked")
+
+    monkeypatch.setattr(evaluate, "run_evaluation", no_work)
+    code, lines = _evaluate(out, capsys)
+    expected = {"a directory": "is a directory, expected a file path",
+                "under a file": f"not writable ({tmp_path / 'a-file'} is a file, not a folder)",
+                "empty": "--out '': expected a file path"}[case]  # fmt: skip
+    assert code == 2 and len(lines) == 1 and expected in lines[0] and repr(out) in lines[0], lines
+    assert (tmp_path / "a-file").read_text() == "x"
+
+
+def test_evaluate_writes_its_out_atomically(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A good path gets the document, and nothing else is left beside it (no probe, no
+    temporary file)."""
+    import json
+
+    target = tmp_path / "new" / "results.json"
+    code, lines = _evaluate(str(target), capsys)
+    assert code == 0, lines
+    document = json.loads(target.read_text())
+    assert document["seeds"] == [1] and document["max_steps"] == 20
+    assert [p.name for p in target.parent.iterdir()] == ["results.json"]

@@ -43,7 +43,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument(
         "--seeds", nargs="+", type=int, default=list(EVALUATION_SEEDS), help="evaluation seeds"
     )
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder")
     parser.add_argument(
         "--jobs",
         type=int,
@@ -125,6 +125,10 @@ def _ignore_interrupts() -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``heave-gym benchmark``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    if not args.out:  # Path("") is the current directory: never meant
+        print("heave-gym benchmark: --out '': expected a folder path", file=sys.stderr)
+        return 2
+    args.out = Path(args.out)
     policies = tuple(args.policies) if args.policies else default_policies()
     seeds = tuple(args.seeds[:1] if args.quick else args.seeds)
     config = BenchmarkConfig(tuple(args.scenarios), policies, seeds, args.model,

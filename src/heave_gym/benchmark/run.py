@@ -58,6 +58,7 @@ from heave_gym.evaluation import (
     json_ready,
     load_model_file,
     model_path,
+    output_problem,
     pretrained_agents,
     write_atomic,
 )
@@ -187,13 +188,9 @@ class BenchmarkConfig:
 
 # --- validation -----------------------------------------------------------------------------
 def _check_out(out: Path) -> None:
-    try:
-        (out / "cells").mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_text("ok")
-        probe.unlink()
-    except OSError as error:
-        raise BenchmarkError(f"--out {str(out)!r}: not writable ({error.strerror})") from None
+    problem = output_problem(out / "cells", folder=True)
+    if problem is not None:
+        raise BenchmarkError(f"--out {str(out)!r}: {problem}")
 
 
 def _check_models(config: BenchmarkConfig) -> None:

@@ -26,6 +26,7 @@ __all__ = [
     "git_commit",
     "git_state",
     "json_ready",
+    "output_problem",
     "package_versions",
     "save_atomic",
     "sha256_bytes",
@@ -66,6 +67,28 @@ def write_atomic(path: Path, data: bytes) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def output_problem(path: Path, folder: bool) -> str | None:
+    """Why results cannot be written to ``path`` (a folder to fill, or a file), else None;
+    the folder (the file's folder) is created. Checked before the work, so a bad path costs
+    nothing. The probe file has a name of its own (``mkstemp``): two processes checking one
+    folder never remove each other's."""
+    path = Path(path)
+    if not folder and path.is_dir():
+        return "is a directory, expected a file path"
+    directory = path if folder else path.parent
+    existing = next(p for p in (directory, *directory.parents) if p.exists() or p == p.parent)
+    if existing.exists() and not existing.is_dir():
+        return f"not writable ({existing} is a file, not a folder)"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        handle, probe = tempfile.mkstemp(dir=directory, prefix=".write-test.")
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        return f"not writable ({error.strerror or type(error).__name__})"
+    return None
 
 
 def save_atomic(save: Callable[[Path], None], path: Path) -> None:

@@ -43,6 +43,7 @@ from heave_gym.evaluation import (
     git_commit,
     json_ready,
     load_policy,
+    output_problem,
     package_versions,
     staleness,
     summarize_metrics,
@@ -106,7 +107,9 @@ def build_parser(prog: str = "heave-gym evaluate") -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="env arguments over the agent's own (e.g. model=kinematic sensor_noise=false)",
     )
-    parser.add_argument("--out", type=Path, default=None, help="write the results as JSON")
+    parser.add_argument(
+        "--out", default=None, help="write the results as JSON (checked before the work)"
+    )
     parser.add_argument("--max-steps", type=int, default=None, help="cap each episode's steps")
     parser.add_argument(
         "--stochastic", action="store_true", help="sample the agent's actions (default: mean)"
@@ -197,6 +200,13 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym evaluate") ->
     """Entry point of ``heave-gym evaluate``; returns the exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(prog).parse_args(args_list)
+    out = None if args.out is None else Path(args.out)
+    problem = "expected a file path" if args.out == "" else None  # Path("") is "."
+    if out is not None and problem is None:
+        problem = output_problem(out, folder=False)
+    if problem is not None:
+        print(f"{prog}: --out {args.out!r}: {problem}", file=sys.stderr)
+        return 2
     try:
         env_kwargs = parse_key_values(args.env_kwargs, "--env-kwargs")
         document = run_evaluation(
@@ -223,7 +233,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym evaluate") ->
             f"{document['env_kwargs']}\n"
         )
         print(summary_table({label: entry["summary"] for label, entry in by_policy.items()}))
-    if args.out is not None:
-        write_atomic(args.out, json.dumps(json_ready(document), indent=1).encode())
-        print(f"\nwrote {args.out}")
+    if out is not None:
+        try:
+            write_atomic(out, json.dumps(json_ready(document), indent=1).encode())
+        except OSError as error:  # changed since the check: the tables above are the results
+            print(f"{prog}: --out {args.out!r}: not written ({error})", file=sys.stderr)
+            return 1
+        print(f"\nwrote {out}")
     return 0
