@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -447,3 +448,110 @@ def test_reward_weights_are_validated() -> None:
     assert weights.pendulum_angle == 2.0 and weights.tracking_scale == 0.1  # defaults kept
     with pytest.raises(ValueError):
         RewardWeights(pendulum_angle_scale=0.0)
+
+
+# --- round 3 of the hostile-user probes (issue 26) --------------------------------------------
+def test_step_after_the_episode_ended_or_after_close_raises_reset_needed() -> None:
+    """The raw env stepped on past its truncation and after close(): both now need a reset,
+    which starts an episode again."""
+    env = HeaveCraneEnv("A", model="kinematic", max_episode_steps=3)
+    env.reset(seed=0)
+    ends = [env.step(np.zeros(2))[3] for _ in range(3)]
+    assert ends == [False, False, True]
+    with pytest.raises(ResetNeeded, match="after the episode ended"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    env.step(np.zeros(2))  # a new episode steps
+    env.close()
+    with pytest.raises(ResetNeeded, match="after close"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    assert env.step(np.zeros(2))[4]["time"] > 0.0  # stepping again
+
+
+def test_step_after_termination_raises_reset_needed() -> None:
+    env = HeaveCraneEnv("A", model="kinematic", max_tool_point_error=1e-6)
+    env.reset(seed=0)
+    terminated = False
+    for _ in range(50):
+        _, _, terminated, truncated, _ = env.step(np.ones(2))
+        if terminated or truncated:
+            break
+    assert terminated
+    with pytest.raises(ResetNeeded):
+        env.step(np.zeros(2))
+
+
+@pytest.mark.parametrize("make", ["vector", "single"])
+def test_numpy_integer_seeds_are_seeds(make: str) -> None:
+    """make_vec(...).reset(seed=np.int64(5)) raised TypeError ('not iterable'); a numpy
+    integer now seeds as the int does, alone or in a per-row list, in both envs."""
+    if make == "vector":
+        env = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                           model="kinematic")  # fmt: skip
+        rows = [np.int64(5), np.uint16(6)]
+    else:
+        env = gym.make(ENV_ID, model="kinematic")
+        rows = None
+    expected, _ = env.reset(seed=5)
+    np.testing.assert_array_equal(env.reset(seed=np.int64(5))[0], expected)
+    if rows is not None:
+        np.testing.assert_array_equal(env.reset(seed=rows)[0], expected)
+        np.testing.assert_array_equal(env.reset(seed=np.array([5, 6]))[0], expected)
+        for bad in (True, 1.5, "5", [5.0, 6], [5]):
+            with pytest.raises(ValueError, match="seed"):
+                env.reset(seed=bad)
+
+
+@pytest.mark.parametrize(
+    ("weights", "named"),
+    [
+        ({"tracking": 1e308, "tracking_scale": 1e-308}, "reward_weights.tracking = 1e+308"),
+        ({"pendulum_angle": 1e7}, "reward_weights.pendulum_angle = 10000000.0"),
+        ({"pendulum_rate_scale": 1e-9}, "reward_weights.pendulum_rate_scale = 1e-09"),
+    ],
+)
+def test_reward_weights_that_overflow_are_refused(weights: dict, named: str) -> None:
+    """``tracking = 1e308, tracking_scale = 1e-308`` passed and made every reward NaN."""
+    with pytest.raises(ValueError, match=re.escape(named)):
+        EnvConfig(reward_weights=weights)
+
+
+def test_the_most_extreme_accepted_weights_give_finite_rewards() -> None:
+    """Every weight at its bound and every scale at its bound, a full-deflection action on the
+    hydraulic tier until the episode ends: each reward and term is finite."""
+    from heave_gym.envs.config import MAX_REWARD_WEIGHT, MIN_REWARD_SCALE
+
+    extreme = {name: (MIN_REWARD_SCALE if name.endswith("_scale") else MAX_REWARD_WEIGHT)
+               for name in RewardWeights.model_fields}  # fmt: skip
+    env = HeaveCraneEnv("A", reward_weights=extreme, max_tool_point_error=10.0)
+    env.reset(seed=0)
+    rewards = []
+    for _ in range(100):
+        _, reward, terminated, truncated, info = env.step(np.ones(2))
+        rewards.append(reward)
+        assert all(math.isfinite(v) for v in info["reward_terms"].values()), info
+        if terminated or truncated:
+            break
+    assert all(math.isfinite(r) for r in rewards) and max(rewards) > 1e6  # the floor lifts
+
+
+def test_an_absurd_payload_mass_is_refused_naming_it() -> None:
+    """pendulum.mass = 1e30 was accepted and building the env raised ZeroDivisionError in the
+    stiffness screen."""
+    with pytest.raises(ValueError, match=r"pendulum\.mass = 1e\+30: expected less than or"):
+        EnvConfig(params={"pendulum": {"mass": 1e30}})
+    with pytest.raises(ValueError, match=r"pendulum\.mass"):
+        gym.make(ENV_ID, params={"pendulum": {"mass": 1e20}})
+
+
+def test_a_malformed_scenario_yaml_is_a_value_error(tmp_path: Path) -> None:
+    """yaml's ParserError escaped; docs/howto.md promises ValueError (yaml's message kept)."""
+    path = tmp_path / "broken.yaml"
+    path.write_text("duration: 10\nreference: [1, 2\n")
+    with pytest.raises(ValueError, match=r"broken\.yaml' is not valid YAML: expected ',' or "
+                       r"']', but got '<stream end>' \(line 3, column 1; while parsing a flow "
+                       r"sequence from line 2, column 12\)$"):  # fmt: skip
+        load_scenario(path)
+    with pytest.raises(ValueError, match="not valid YAML"):
+        gym.make(ENV_ID, scenario=str(path))

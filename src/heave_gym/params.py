@@ -116,9 +116,13 @@ class Links(_Frozen):
 
 class PendulumParams(_Frozen):
     """Payload on an unactuated hinge at P: mass (kg), hinge-to-CoM length L_C (m),
-    inertia J_C about the CoM (kg m²), hinge damping b (N m s/rad)."""
+    inertia J_C about the CoM (kg m²), hinge damping b (N m s/rad).
 
-    mass: Positive
+    The mass is at most 1000 kg: about 36 kg already takes the knuckle cylinder to its relief
+    pressure at the nominal pose; far beyond, the rates lose their precision (1e20 kg divided
+    by zero in the stiffness screen)."""
+
+    mass: Annotated[Positive, Field(le=1000.0)]
     length: Positive
     inertia: NonNegative
     damping: NonNegative

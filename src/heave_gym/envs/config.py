@@ -90,12 +90,23 @@ class _RewardWeightsBase(BaseModel):
         )
 
 
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward weight (dimensionless; the defaults are 0.01–2)."""
+MIN_REWARD_SCALE = 1e-6
+"""Smallest reward scale, in the term's unit (the defaults are 0.1–2). With the weight bound a
+term is at most 1e18 (e/unit)², finite for every error below 1e145 units (the physics stops
+far sooner), so a step's reward is finite; ``tracking = 1e308`` with ``tracking_scale =
+1e-308`` made every reward NaN (inf − inf with the floor term)."""
+
+
 def _reward_fields() -> dict[str, Any]:
+    weight = Annotated[NonNegative, Field(le=MAX_REWARD_WEIGHT)]
+    scale = Annotated[Positive, Field(ge=MIN_REWARD_SCALE)]
     fields: dict[str, Any] = {}
     for term in REWARD_TERMS:
-        fields[term.name] = (NonNegative, term.weight)
+        fields[term.name] = (weight, term.weight)
         if term.scale is not None:
-            fields[f"{term.name}_scale"] = (Positive, term.scale)
+            fields[f"{term.name}_scale"] = (scale, term.scale)
     return fields
 
 
@@ -106,7 +117,8 @@ RewardWeights = create_model(  # type: ignore[call-overload]
     **_reward_fields(),
 )
 RewardWeights.__doc__ = (
-    "Weights (≥ 0, dimensionless) and scales (> 0, in the term's unit) of the per-step reward: "
+    f"Weights (0 to {MAX_REWARD_WEIGHT:g}, dimensionless) and scales (at least "
+    f"{MIN_REWARD_SCALE:g}, in the term's unit) of the per-step reward: "
     "one field per row of ``layouts.REWARD_TERMS`` named after the term, and "
     "``<term>_scale`` for the terms with a scale. The reward is the sum of the terms."
 )

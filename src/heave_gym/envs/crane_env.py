@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from heave_gym.envs import layouts
 from heave_gym.envs.config import EnvConfig, config_from
@@ -64,6 +65,7 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         self._renderer: Any = None
         self._trace: deque[tuple[float, float]] = deque(maxlen=TRACE_LENGTH)
         self._closed = False
+        self._stopped: str | None = None  # why step() needs a reset first (the task: before one)
 
     def observation_table(self) -> str:
         """The Num/Observation/Min/Max/Unit table of this configuration (Markdown)."""
@@ -72,16 +74,24 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if isinstance(seed, np.integer) and not isinstance(seed, np.bool_):
+            seed = int(seed)  # Gymnasium's seeding takes Python integers only
         super().reset(seed=seed)
         self.task.reset_row(0, self.np_random)
         self._trace.clear()
+        self._stopped = None
+        self._closed = False
         info = self.task.row_info(0)
         if self.render_mode == "human":
             self.render()
         return self.task.observation[0].copy(), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._stopped is not None:
+            raise ResetNeeded(f"step() {self._stopped}: call reset() first")
         result = self.task.single_step(action)
+        if result[2] or result[3]:  # the episode is over: a next step would run past its end
+            self._stopped = "after the episode ended (terminated or truncated)"
         if self.render_mode == "human":
             self.render()
         return result
@@ -113,6 +123,7 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
             self._renderer.close()
             self._renderer = None
         self._closed = True
+        self._stopped = "after close()"
 
 
 _DOC = """
@@ -217,7 +228,8 @@ with ``config`` an ``EnvConfig`` or a scenario; every setting is a field of
 * ``render_mode``: ``"human"`` or ``"rgb_array"`` (pygame).
 
 An unknown argument raises ``TypeError`` listing the valid ones; a bad value ``ValueError``
-naming it. Stepping before ``reset()`` raises ``gymnasium.error.ResetNeeded``.
+naming it. Stepping before ``reset()``, after the episode ended (terminated or truncated)
+or after ``close()`` raises ``gymnasium.error.ResetNeeded``.
 
 ## Version History
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heave_gym.envs._compiled import (
@@ -211,6 +212,18 @@ class Scenario(_Frozen):
         )
 
 
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's account of a parse error on one line: the problem and where (1-based)."""
+    if not isinstance(error, yaml.MarkedYAMLError) or error.problem_mark is None:
+        return " ".join(str(error).split())
+    mark = error.problem_mark
+    text = f"{error.problem} (line {mark.line + 1}, column {mark.column + 1}"
+    if error.context and error.context_mark is not None:
+        where = error.context_mark
+        text += f"; {error.context} from line {where.line + 1}, column {where.column + 1}"
+    return text + ")"
+
+
 def load_scenario(
     name_or_path: str | Path | Scenario, overrides: Mapping[str, Any] | None = None
 ) -> Scenario:
@@ -234,7 +247,13 @@ def load_scenario(
                     "YAML file path"
                 )
             path = config_dir() / "scenarios" / f"{name_or_path}.yaml"
-        data, source = load_yaml(path), repr(str(path))
+        try:
+            data = load_yaml(path)
+        except yaml.YAMLError as error:  # docs/howto.md promises ValueError for a bad file
+            raise ValueError(
+                f"scenario file {str(path)!r} is not valid YAML: {_yaml_problem(error)}"
+            ) from None
+        source = repr(str(path))
     if overrides:
         # optional fields absent from the file can be set too
         data = merge_overrides(_with_optional_fields(data), overrides, "")

@@ -19,6 +19,11 @@ from heave_gym.envs.task import OBSERVATION_BOUND, CraneTask
 __all__ = ["HeaveCraneVectorEnv"]
 
 
+def _is_integer(value: object) -> bool:
+    """A Python or numpy integer, not a boolean (the seeds Gymnasium's single env takes)."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
 class HeaveCraneVectorEnv(VectorEnv):
     """``num_envs`` heave cranes advanced together by one call of the compiled kernel.
 
@@ -82,15 +87,27 @@ class HeaveCraneVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, int):
-            seeds = [seed + i for i in range(self.num_envs)]
-        else:
+        elif _is_integer(seed):
+            seeds = [int(seed) + i for i in range(self.num_envs)]  # type: ignore[arg-type]
+        elif isinstance(seed, Sequence | np.ndarray) and not isinstance(seed, str | bytes):
             seeds = list(seed)
+            for row_seed in seeds:
+                if row_seed is not None and not _is_integer(row_seed):
+                    raise ValueError(
+                        f"seed = {seed!r}: {row_seed!r} is not an integer; expected one "
+                        "integer (or None) per sub-environment"
+                    )
+            seeds = [None if s is None else int(s) for s in seeds]  # numpy integers too
             if len(seeds) != self.num_envs:
                 raise ValueError(
                     f"seed of length {len(seeds)}: expected one seed per sub-environment "
                     f"({self.num_envs})"
                 )
+        else:
+            raise ValueError(
+                f"seed = {seed!r}: expected None, an integer or one integer (or None) per "
+                f"sub-environment ({self.num_envs})"
+            )
         for row, row_seed in enumerate(seeds):
             if row_seed is not None:
                 rng, _ = seeding.np_random(row_seed)
