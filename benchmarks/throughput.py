@@ -25,6 +25,17 @@ env's step and Gymnasium's wrappers (µs and share); and of one step of the hydr
 ``make_vec`` batch: its threaded kernel alone against the whole step (wall time, ms), with the
 step time that 150 000 env-steps/s would need.
 
+Part 5, a shared machine: ``make_vec`` of N = 256 hydraulic rows of scenario C, zero actions,
+beside 0, 1 and 2 busy processes (each a Python loop spinning on one core, started for its case
+and stopped after it), with three drivers alternated round by round: the serial one
+(``numba.set_num_threads(1)``), the threaded one always (``DriverChoice(adaptive=False)``, the
+behaviour before issue 26) and the default adaptive choice (``heave_gym.envs.drivers``), each
+env keeping its choice from round to round and given one round to settle at each load, not
+counted; then issue 26's targets: the default never more
+than 10 % below the serial driver beside one or two busy processes, and at least 150 000
+env-steps/s with none (read it only when the load printed beside it says the machine is
+otherwise idle). Not in ``all``: it loads the machine on purpose.
+
 Last, issue 13's speed targets against this run's figures of parts 2 and 3 (met or not).
 
 The machine's load (1-minute average, before and after), its core count and the thread
@@ -32,6 +43,7 @@ settings are printed with the tables. Figures are medians over repeats.
 
     python benchmarks/throughput.py                  # every part
     python benchmarks/throughput.py --part envs      # one part: kernel, envs, vector, profile
+    python benchmarks/throughput.py --part loaded    # part 5 alone (never in "all")
     python benchmarks/throughput.py --quick          # fewer repeats
 
 Real-time factor = simulated time / wall time, per rig for the single rig and summed over rows
@@ -44,6 +56,8 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from types import SimpleNamespace
@@ -228,6 +242,89 @@ def vector_envs(n: int, steps: int, repeats: int) -> dict[tuple[str, str], float
         for label, rate in measured.items():
             found[model, label] = rate
             print(f"{model:<10} {label:<40} {rate:>12.0f} {rate / reference:>11.2f}x")
+    return found
+
+
+BUSY_LOOP = "while True: pass"
+"""A competing busy process: one core's worth of pure-Python spinning."""
+
+
+def loaded_vector(n: int, steps: int, rounds: int) -> dict[int, dict[str, float]]:
+    """Part 5: env-steps/s of ``make_vec`` (``n`` hydraulic rows of scenario C, zero actions)
+    beside 0, 1 and 2 busy processes, by driver (serial, threaded always, the default
+    adaptive choice), medians of ``rounds`` alternated rounds of ``steps`` steps; returns
+    them by number of busy processes."""
+    import numba
+
+    from heave_gym.envs.drivers import DriverChoice
+
+    threads = numba.get_num_threads()
+    if threads < 2:
+        print(f"part 5 skipped: numba has {threads} thread (NUMBA_NUM_THREADS); it compares the "
+              "threaded driver with the serial one")  # fmt: skip
+        return {}
+    labels = ("serial", "threaded always", "default (adaptive)")
+    envs = {}
+    for label in labels:
+        env = gym.make_vec(
+            "HeaveCrane-ScenarioC-v0", num_envs=n, vectorization_mode="vector_entry_point"
+        )
+        if label == "threaded always":
+            env.unwrapped.task.drivers = DriverChoice(adaptive=False)  # type: ignore[attr-defined]
+        envs[label] = env
+    actions = np.zeros((n, 2), dtype=np.float32)
+
+    def rate(label: str) -> float:
+        numba.set_num_threads(1 if label == "serial" else threads)
+        env = envs[label]
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for _ in range(steps):
+            env.step(actions)
+        return steps * n / (time.perf_counter() - start)
+
+    header = (f"{'busy processes':<15} {'load':>5} " + " ".join(f"{label:>19}" for label in labels)
+              + f" {'default / serial':>17}")  # fmt: skip
+    print(f"make_vec, N = {n}, hydraulic, scenario C, zero actions: env-steps/s")
+    print(header)
+    print("-" * len(header))
+    found: dict[int, dict[str, float]] = {}
+    for label in labels:  # compile, load caches, first choices
+        rate(label)
+    for busy in (0, 1, 2):
+        spinners = [subprocess.Popen([sys.executable, "-c", BUSY_LOOP]) for _ in range(busy)]
+        try:
+            time.sleep(0.5)  # the spinners running
+            for label in labels:  # one round to settle: the adaptive choice sees the load
+                rate(label)
+            samples: dict[str, list[float]] = {label: [] for label in labels}
+            for _ in range(rounds):
+                for label in labels:
+                    samples[label].append(rate(label))
+            load = os.getloadavg()[0]
+        finally:
+            for spinner in spinners:
+                spinner.kill()
+                spinner.wait()
+        found[busy] = {label: statistics.median(values) for label, values in samples.items()}
+        ratio = found[busy]["default (adaptive)"] / found[busy]["serial"]
+        print(f"{busy:<15} {load:>5.2f} "
+              + " ".join(f"{found[busy][label]:>19.0f}" for label in labels)
+              + f" {ratio:>16.2f}x")  # fmt: skip
+    numba.set_num_threads(threads)
+    for env in envs.values():
+        env.close()
+    print()
+    header = f"{'target (issue 26)':<64} {'this run':>10} {'met':>4}"
+    print(header)
+    print("-" * len(header))
+    for busy in (1, 2):
+        ratio = found[busy]["default (adaptive)"] / found[busy]["serial"]
+        print(f"{f'beside {busy} busy process(es): default >= 0.9 x serial':<64} "
+              f"{ratio:>9.2f}x {'yes' if ratio >= 0.9 else 'no':>4}")  # fmt: skip
+    idle = found[0]["default (adaptive)"]
+    print(f"{'no busy process, idle 2 cores: default >= 150 000 env-steps/s':<64} {idle:>10.0f} "
+          f"{'yes' if idle >= 150_000 else 'no':>4}")  # fmt: skip
     return found
 
 
@@ -426,7 +523,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument(
         "--part",
-        choices=("kernel", "envs", "vector", "profile", "all"),
+        choices=("kernel", "envs", "vector", "profile", "loaded", "all"),
         default="all",
         help="what to time",
     )
@@ -453,6 +550,9 @@ def main() -> None:
             step_profile(model, steps=1000, rounds=repeats)
             print()
         batch_profile(args.vector_n, steps=max(20, 40000 // args.vector_n), rounds=repeats)
+        print()
+    if args.part == "loaded":
+        loaded_vector(args.vector_n, steps=100, rounds=repeats)
         print()
     if singles or batches:
         targets_table(singles, batches, args.vector_n)

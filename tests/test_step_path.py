@@ -272,6 +272,7 @@ def test_sb3_adapter_fused_step_is_the_checked_step() -> None:
 def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) -> None:
     """A batch of PARALLEL_MIN_ROWS or more with more than one numba thread takes the threaded
     step (``_compiled.env_step_blocks``); its steps are the checked path's too."""
+    from heave_gym.envs.drivers import DriverChoice
     from heave_gym.sim import simulator
     from heave_gym.sim.simulator import PARALLEL_MIN_ROWS
 
@@ -280,6 +281,8 @@ def test_threaded_branch_is_the_checked_step(monkeypatch: pytest.MonkeyPatch) ->
     settings = {"num_envs": n, "vectorization_mode": "vector_entry_point",
                 "physics_hz": PHYSICS_HZ, "max_episode_steps": 23}  # fmt: skip
     fused = gym.make_vec("HeaveCrane-ScenarioC-v0", **settings)
+    # the threaded driver at every step, not the faster (with one real thread, the serial one)
+    fused.unwrapped.task.drivers = DriverChoice(adaptive=False)
     checked = _checked_vector(gym.make_vec("HeaveCrane-ScenarioC-v0", **settings))
     calls = []
     kernel = simulator.kernel
@@ -308,6 +311,7 @@ def test_threaded_step_raises_the_checked_paths_error(
     path's, message for message: a non-finite state anywhere before a joint rate beyond its
     bound (here in different blocks), and the failing rows' steps are left undone (the other
     blocks may complete theirs: the episode cannot continue either way)."""
+    from heave_gym.envs.drivers import DriverChoice
     from heave_gym.sim import simulator
     from heave_gym.sim.simulator import PARALLEL_MIN_ROWS
 
@@ -319,6 +323,7 @@ def test_threaded_step_raises_the_checked_paths_error(
     outcome = []
     for venv in (gym.make_vec("HeaveCrane-ScenarioA-v0", **settings),
                  _checked_vector(gym.make_vec("HeaveCrane-ScenarioA-v0", **settings))):  # fmt: skip
+        venv.unwrapped.task.drivers = DriverChoice(adaptive=False)  # the threaded step always
         venv.reset(seed=2)
         batch = venv.unwrapped.task.batch
         if fault in ("non-finite", "both"):

@@ -200,3 +200,76 @@ def test_a_holding_crane_carries_no_subnormal_numbers() -> None:
             values = np.abs(getattr(batch, name))
             assert not np.any((values > 0.0) & (values < 1e-150)), name
     assert np.any(batch.state == 0.0)  # some decayed state did reach zero
+
+
+# --- the driver of a threaded batch (issue 26) -----------------------------------------------
+def _driven(monkeypatch: pytest.MonkeyPatch, slow_threads: float) -> tuple[np.ndarray, int]:
+    """The float64 states of a 16-row kinematic batch over 300 random steps where the threaded
+    driver may run (``use_threads`` forced on, whatever NUMBA_NUM_THREADS is), its threaded step
+    made ``slow_threads`` seconds slower (a thread kept off its core, as beside a busy
+    process); and how many steps took the threaded driver."""
+    import time as clock
+
+    from heave_gym.envs import _compiled
+    from heave_gym.envs import task as task_module
+
+    real = _compiled.env_step_blocks
+    calls = [0]
+
+    def slowed(arrays: Any) -> int:
+        calls[0] += 1
+        clock.sleep(slow_threads)
+        return real(arrays)
+
+    monkeypatch.setattr(task_module, "use_threads", lambda n: True)
+    monkeypatch.setattr(task_module, "env_step_blocks", slowed)
+    venv = _make_vec("HeaveCrane-ScenarioC-v0", PARALLEL_MIN_ROWS, model="kinematic")
+    rng = np.random.default_rng(7)
+    venv.reset(seed=3)
+    states = []
+    for _ in range(300):
+        venv.step(rng.uniform(-0.5, 0.5, venv.action_space.shape).astype(np.float32))
+        states.append(venv.unwrapped.task.batch.state.copy())
+    venv.close()
+    return np.array(states), calls[0]
+
+
+def test_a_slow_threaded_step_hands_the_batch_to_the_serial_driver(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Beside a busy process the threaded step waited for its slowest thread and ran at half
+    the serial speed; the batch now times both drivers and keeps the faster (a few probe steps
+    of the slower one), with the serial driver's bits at every step."""
+    slow, threaded_steps = _driven(monkeypatch, slow_threads=0.003)
+    assert threaded_steps <= 30, threaded_steps  # of 300: the first steps and two probes
+    monkeypatch.setattr("heave_gym.envs.task.use_threads", lambda n: False)
+    venv = _make_vec("HeaveCrane-ScenarioC-v0", PARALLEL_MIN_ROWS, model="kinematic")
+    rng = np.random.default_rng(7)
+    venv.reset(seed=3)
+    for k in range(300):
+        venv.step(rng.uniform(-0.5, 0.5, venv.action_space.shape).astype(np.float32))
+        np.testing.assert_array_equal(venv.unwrapped.task.batch.state, slow[k], f"step {k}")
+    venv.close()
+
+
+def test_the_driver_choice_follows_the_load() -> None:
+    """The choice driven by step times of a model machine: idle (threaded 1.7 ms, serial
+    3.2 ms a step, N = 256 hydraulic as measured), then beside a busy process (threaded 7 ms,
+    serial 3.5 ms), then idle again, 5000 steps each. In each phase the time is within 10 % of
+    always taking that phase's faster driver; idle, within 2 %."""
+    from heave_gym.envs.drivers import DriverChoice
+
+    choice = DriverChoice()
+    phases = [{True: 1.7e-3, False: 3.2e-3}, {True: 7.0e-3, False: 3.5e-3},
+              {True: 1.7e-3, False: 3.2e-3}]  # fmt: skip
+    jitter = np.random.default_rng(0)
+    for k, times in enumerate(phases):
+        spent = 0.0
+        for _ in range(5000):
+            threaded = choice.threaded
+            seconds = times[threaded] * jitter.uniform(0.9, 1.1)
+            choice.record(threaded, seconds)
+            spent += seconds
+        best = 5000 * min(times.values())
+        assert spent <= (1.02 if k == 0 else 1.10) * best, (k, spent / best)
+    assert choice.chosen_threaded and choice.switches >= 2

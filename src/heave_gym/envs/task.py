@@ -8,6 +8,7 @@ vector env seeded ``s`` reproduces a single env seeded ``s + i`` exactly.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +32,7 @@ from heave_gym.envs._compiled import (
     step_outcome,
 )
 from heave_gym.envs.config import ACTION_MODES, MODEL_TIERS, EnvConfig, RewardWeights
+from heave_gym.envs.drivers import DriverChoice
 from heave_gym.envs.layouts import (
     COST_TERMS,
     N_TRUTH,
@@ -275,6 +277,7 @@ class CraneTask:
             (kernel.PARALLEL_BLOCKS, post_step_work(self.observation.shape[1]))
         )
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
+        self.drivers = DriverChoice()  # threaded or serial, where both may run
         self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
         # row 0's observation and info values, for single_step (views, so rebuilt with
         # the step arrays: a copy of the task must view its own arrays)
@@ -418,12 +421,17 @@ class CraneTask:
             action added; the episode cannot continue.
         """
         arrays = self._step_arrays
+        timed = arrays is not None  # the first step after a reset builds arrays: not timed
         if arrays is None:  # the first step since a reset (rows never lose their episode)
             self._require_started()
             arrays = self._step_arrays = self._new_step_arrays()
             self._step_entries = {}
             self._first_row = (self.observation[0], self._info[0])
-        if use_threads(self.n):  # the threaded step, which a compiled call cannot run
+        # where threads may run, the faster driver by the step times (envs/drivers.py)
+        choosing = use_threads(self.n)
+        threaded = choosing and self.drivers.threaded
+        start = time.perf_counter() if choosing else 0.0  # a single env's step is never timed
+        if threaded:  # the threaded step, which a compiled call cannot run
             self._write_command(action)
             status = env_step_blocks(arrays)
         else:
@@ -442,6 +450,8 @@ class CraneTask:
             if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
                 self._write_command(action)
                 status = env_step(arrays, self._clipped, False)
+        if choosing and timed:
+            self.drivers.record(threaded, time.perf_counter() - start)
         if status != STEP_OK:
             error = self._physics_error(status)
             raise type(error)(  # keeps PhysicalBoundsError's type
