@@ -506,20 +506,28 @@ def _worker_start(parent: int) -> None:
 
 
 @contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore SIGINT inside (in the main thread; elsewhere Python delivers no signals).
+def _sigint_handled(handler: Any = signal.SIG_IGN) -> Iterator[None]:
+    """SIGINT goes to ``handler`` inside, ignored by default (in the main thread; elsewhere
+    Python delivers no signals and nothing changes).
 
-    A terminal's Ctrl-C goes to the whole process group: a worker started inside inherits the
-    ignored disposition through ``exec``, so it never dies of a KeyboardInterrupt while it
-    imports (before :func:`_worker_start` runs); the parent stops the workers itself."""
+    A terminal's Ctrl-C goes to the whole process group: a worker started while it is ignored
+    inherits that through ``exec``, so it never dies of a KeyboardInterrupt while it imports
+    (before :func:`_worker_start` runs); the parent stops the workers itself."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = signal.signal(signal.SIGINT, handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_once(signum: int, frame: Any) -> None:
+    """The first Ctrl-C raises KeyboardInterrupt and ignores the next ones, so that no second
+    one can break into the stopping of the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -544,7 +552,7 @@ def _stop(pool: ProcessPoolExecutor, processes: Sequence[multiprocessing.process
 
     ``processes`` is the pool's workers, taken before: ``shutdown`` clears the pool's table.
     A second Ctrl-C meanwhile is ignored, so the cleanup always completes."""
-    with _sigint_ignored():
+    with _sigint_handled():
         pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
@@ -558,22 +566,23 @@ def _stop(pool: ProcessPoolExecutor, processes: Sequence[multiprocessing.process
 
 def _pooled(jobs_args: list[Job], jobs: int, threads: int) -> Iterator[tuple[Cell, dict[str, Any]]]:
     context = multiprocessing.get_context("spawn")  # never fork a parent that loaded torch
-    with _worker_environment(threads), _sigint_ignored():  # the workers start ignoring Ctrl-C
+    with _worker_environment(threads), _sigint_handled():  # the workers start ignoring Ctrl-C
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context,
                                    initializer=_worker_start, initargs=(os.getpid(),))  # fmt: skip
         pending: dict[Future[dict[str, Any]], Cell] = {
             pool.submit(_run_cell_job, args): args[0] for args in jobs_args
         }  # the pool starts its workers in submit (spawn: all of them by the jobs-th)
         processes = list((getattr(pool, "_processes", None) or {}).values())
-    try:
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield pending.pop(future), future.result()
-    except BaseException:  # Ctrl-C, a failed cell, or the consumer closing the generator
-        _stop(pool, processes)
-        raise
-    pool.shutdown(wait=True)
+    with _sigint_handled(_interrupt_once):  # also while the caller handles a yielded cell
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield pending.pop(future), future.result()
+        except BaseException:  # Ctrl-C, a failed cell, or the consumer closing the generator
+            _stop(pool, processes)
+            raise
+        pool.shutdown(wait=True)
 
 
 def _execute(
