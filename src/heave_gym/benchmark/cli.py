@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,7 +43,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument(
         "--seeds", nargs="+", type=int, default=list(EVALUATION_SEEDS), help="evaluation seeds"
     )
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder")
     parser.add_argument(
         "--jobs",
         type=int,
@@ -119,9 +121,19 @@ def default_policies() -> tuple[str, ...]:
     return (*BUILTIN_POLICIES, *agents)
 
 
+def _ignore_interrupts() -> None:
+    """Ignore SIGINT from now on (the command is exiting; the workers are already stopped)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``heave-gym benchmark``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    if not args.out:  # Path("") is the current directory: never meant
+        print("heave-gym benchmark: --out '': expected a folder path", file=sys.stderr)
+        return 2
+    args.out = Path(args.out)
     policies = tuple(args.policies) if args.policies else default_policies()
     seeds = tuple(args.seeds[:1] if args.quick else args.seeds)
     config = BenchmarkConfig(tuple(args.scenarios), policies, seeds, args.model,
@@ -146,6 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"heave-gym benchmark: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        _ignore_interrupts()  # a second Ctrl-C while exiting prints no traceback
+        progress.close()  # the last count before the line that says why the run ended
         print(
             f"\nheave-gym benchmark: interrupted; the finished cells are kept in {args.out}, "
             "the same command resumes",
