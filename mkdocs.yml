@@ -17,6 +17,7 @@ nav:
   - The benchmark: benchmark.md
   - The baseline: baselines.md
   - Training: training.md
+  - Safe loading: safe-loading.md
   - Model: model.md
   - RL protocol: protocol.md
   - Architecture: architecture.md

@@ -7,7 +7,7 @@ kernel, or one compiled afresh and one loaded from numba's cache, rounded a last
 differently. A run resumed from cached cells then differed from an uninterrupted one, and the
 env's fused step from the batch's checked step (tests/test_benchmark.py, tests/test_step_path.py).
 IEEE arithmetic gives the same bits in every context, for about 5 % of a hydraulic step
-(README, Speed).
+(docs/speed.md).
 """
 
 from __future__ import annotations
