@@ -104,7 +104,8 @@ def test_servo_and_analytic_settings_set_the_action_scaling_from_gym_make() -> N
     ids=["env", "make", "vector", "config"],
 )
 def test_unknown_keys_raise_type_error_listing_the_valid_ones(build: Any) -> None:
-    with pytest.raises(TypeError, match=r"'colour'.*valid arguments.*'randomize_ranges'"):
+    standard = r"\.__init__\(\) got an unexpected keyword argument 'colour'; valid arguments"
+    with pytest.raises(TypeError, match=standard + r".*'randomize_ranges'"):
         build()
 
 

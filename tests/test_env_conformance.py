@@ -134,12 +134,21 @@ def test_close_is_idempotent() -> None:
 
 # --- arguments and actions ----------------------------------------------------------------------
 def test_unknown_argument_lists_the_valid_ones() -> None:
-    with pytest.raises(TypeError, match=r"unknown argument.*'colour'.*valid arguments") as info:
+    # Python's own wording, which frameworks probe for (TorchRL's GymEnv and frameskip)
+    standard = r"HeaveCraneEnv\.__init__\(\) got an unexpected keyword argument 'colour'; valid"
+    with pytest.raises(TypeError, match=standard) as info:
         HeaveCraneEnv(colour="red")
     for name in ("scenario", "model", "action_mode", "control_hz", "render_mode"):
         assert name in str(info.value)
     with pytest.raises(TypeError, match="valid arguments"):
         gym.make("HeaveCrane-ScenarioA-v0", colour="red")
+    # several unknown keys: each named in the standard wording, in the order given
+    with pytest.raises(TypeError) as info:
+        HeaveCraneEnv(frameskip=1, colour="red")
+    message = str(info.value)
+    for key in ("frameskip", "colour"):
+        assert f"unexpected keyword argument '{key}'" in message
+    assert message.index("'frameskip'") < message.index("'colour'")
 
 
 @pytest.mark.parametrize(

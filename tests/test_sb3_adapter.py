@@ -274,7 +274,10 @@ def test_attributes_and_methods_of_the_rows() -> None:
 def test_bad_arguments_are_named() -> None:
     with pytest.raises(ValueError, match="'CartPole-v1': not a heave_gym environment"):
         make_vec_env("CartPole-v1", 2)
-    with pytest.raises(TypeError, match=r"unknown argument\(s\) \['colour'\]"):
+    with pytest.raises(
+        TypeError,
+        match=r"HeaveCraneSB3VecEnv\.__init__\(\) got an unexpected keyword argument 'colour'",
+    ):
         make_vec_env(ENV_ID, 2, colour="red")
     with pytest.raises(ValueError, match="does not render"):
         make_vec_env(ENV_ID, 2, render_mode="rgb_array")

@@ -18,7 +18,7 @@ import copy
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -241,11 +241,9 @@ class EnvConfig(BaseModel):
     _resolved: ResolvedConfig | None = PrivateAttr(default=None)
 
     def __init__(self, **data: Any) -> None:
-        unknown = sorted(set(data) - set(type(self).model_fields))
+        unknown = [key for key in data if key not in type(self).model_fields]
         if unknown:
-            raise TypeError(
-                f"unknown argument(s) {unknown}; valid arguments: {list(type(self).model_fields)}"
-            )
+            raise unexpected_arguments(type(self).__name__, unknown, type(self).model_fields)
         try:
             super().__init__(**data)
         except ValidationError as error:
@@ -453,6 +451,18 @@ class EnvConfig(BaseModel):
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+def unexpected_arguments(owner: str, unknown: Sequence[str], valid: Iterable[str]) -> TypeError:
+    """The ``TypeError`` for keyword arguments ``owner.__init__`` does not take.
+
+    Worded as Python's own (``"X.__init__() got an unexpected keyword argument 'k'"``, once
+    per key, in the order given) because frameworks probe constructors that way: TorchRL's
+    ``GymEnv`` passes ``frameskip`` and drops it only when the error says so. The valid
+    arguments follow, which Python's message lacks.
+    """
+    got = " and ".join(f"an unexpected keyword argument {key!r}" for key in unknown)
+    return TypeError(f"{owner}.__init__() got {got}; valid arguments: {list(valid)}")
+
+
 def config_from(
     owner: str,
     config: EnvConfig | str | Path | Scenario | None,
@@ -466,10 +476,9 @@ def config_from(
     ``extra`` are the owner's own arguments, listed with the valid ones in the ``TypeError``
     for an unknown key.
     """
-    valid = [*EnvConfig.model_fields, *extra]
-    unknown = sorted(set(settings) - set(EnvConfig.model_fields))
+    unknown = [key for key in settings if key not in EnvConfig.model_fields]
     if unknown:
-        raise TypeError(f"{owner} got unknown argument(s) {unknown}; valid arguments: {valid}")
+        raise unexpected_arguments(owner, unknown, [*EnvConfig.model_fields, *extra])
     if config is None or isinstance(config, EnvConfig):
         return EnvConfig.from_arguments(config, **settings)
     if "scenario" in settings:

@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -30,10 +31,23 @@ class HeaveCraneVectorEnv(VectorEnv):
     reward. ``reset(seed=s)`` seeds sub-environment i with ``s + i``, so row i reproduces a
     single :class:`HeaveCraneEnv` reset with seed ``s + i`` step for step.
 
+    ``autoreset_mode`` (default ``AutoresetMode.NEXT_STEP``, the mode above) takes Gymnasium's
+    other two modes as ``SyncVectorEnv`` does, an ``AutoresetMode``, its value (``"SameStep"``)
+    or its name (``"same_step"``); TorchRL's ``GymWrapper`` accepts only these two.
+    ``SAME_STEP`` resets a row in the step that ends it, whose reward and flags it returns,
+    with that row's last observation in ``infos["final_obs"]`` and its infos in
+    ``infos["final_info"]``. ``DISABLED`` never resets: a row that ended must be reset with
+    ``reset(options={"reset_mask": mask})`` (a boolean array over the rows; the rows not in it
+    keep their episode) before the next :meth:`step`, which raises
+    ``gymnasium.error.ResetNeeded`` otherwise.
+
     ``infos`` holds the same keys as the single env's ``info``, each an array over the
     sub-environments with a boolean ``"_key"`` mask, as Gymnasium's vector envs do.
     """
 
+    # the default mode; Gymnasium's own vector envs carry the mode as an attribute besides
+    # metadata["autoreset_mode"], and wrappers (TorchRL's GymWrapper) read the attribute
+    autoreset_mode: AutoresetMode = AutoresetMode.NEXT_STEP
     metadata: ClassVar[dict[str, Any]] = {
         "render_modes": [],
         "autoreset_mode": AutoresetMode.NEXT_STEP,
@@ -46,6 +60,7 @@ class HeaveCraneVectorEnv(VectorEnv):
         *,
         num_envs: int = 1,
         render_mode: str | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         **settings: Any,
     ) -> None:
         if isinstance(num_envs, (bool, np.bool_)) or not (
@@ -58,8 +73,13 @@ class HeaveCraneVectorEnv(VectorEnv):
                 f"render_mode = {render_mode!r}: the vector env does not render; render a "
                 "single HeaveCraneEnv instead"
             )
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.config = config_from(
-            "HeaveCraneVectorEnv", config, settings, extra=("num_envs", "render_mode")
+            "HeaveCraneVectorEnv",
+            config,
+            settings,
+            extra=("num_envs", "render_mode", "autoreset_mode"),
         )
         self.task = CraneTask(num_envs, self.config)
         self.num_envs = num_envs
@@ -91,19 +111,28 @@ class HeaveCraneVectorEnv(VectorEnv):
                     f"seed of length {len(seeds)}: expected one seed per sub-environment "
                     f"({self.num_envs})"
                 )
+        mask = _reset_mask(options, self.num_envs)
         for row, row_seed in enumerate(seeds):
+            if mask is not None and not mask[row]:
+                continue
             if row_seed is not None:
                 rng, _ = seeding.np_random(row_seed)
             else:
                 rng = self.task.rngs[row]
             self.task.reset_row(row, rng)
-        self._needs_reset[:] = False
-        return self.task.observation.copy(), self.task.batch_info()
+        if mask is None:
+            self._needs_reset[:] = False
+            return self.task.observation.copy(), self.task.batch_info()
+        self._needs_reset[mask] = False
+        # as SyncVectorEnv: the infos of the rows reset, the others masked out
+        return self.task.observation.copy(), _restrict(self.task.batch_info(), mask)
 
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         restart = np.flatnonzero(self._needs_reset)
+        if self.autoreset_mode is not AutoresetMode.NEXT_STEP:
+            return self._step_without_next_step_reset(actions, restart)
         if restart.size:
             # next-step autoreset: ignore these rows' actions
             actions = np.array(actions, dtype=np.float64, copy=True)
@@ -124,5 +153,79 @@ class HeaveCraneVectorEnv(VectorEnv):
         infos = self.task.batch_info(result, reset_rows=restart)
         return self.task.observation.copy(), rewards, terminated, truncated, infos
 
+    def _step_without_next_step_reset(
+        self, actions: np.ndarray, ended: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`step` in the modes ``SAME_STEP`` and ``DISABLED`` (``ended``: the rows whose
+        episode ended and was not reset, only ever non-empty in ``DISABLED``)."""
+        if ended.size:
+            raise ResetNeeded(
+                f"the rows {ended.tolist()} ended and autoreset_mode is 'disabled': reset them "
+                "with reset(options={'reset_mask': mask}) before the next step()"
+            )
+        result = self.task.step(actions)
+        rewards, terminated, truncated = result["reward"], result["terminated"], result["truncated"]
+        done = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.DISABLED or not done.any():
+            self._needs_reset = done
+            return (
+                self.task.observation.copy(),
+                rewards,
+                terminated,
+                truncated,
+                self.task.batch_info(result),
+            )
+        rows = np.flatnonzero(done)
+        final_obs = np.full(self.num_envs, None, dtype=object)  # as SyncVectorEnv's _add_info
+        for row in rows:
+            final_obs[row] = self.task.observation[row].copy()
+        final_info = _restrict(self.task.batch_info(result), done)
+        for row in rows:
+            self.task.reset_row(int(row), self.task.rngs[row])
+        infos = self.task.batch_info(result, reset_rows=rows)
+        infos.update(final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done)
+        return self.task.observation.copy(), rewards, terminated, truncated, infos
+
     def close_extras(self, **kwargs: Any) -> None:
         self.closed = True
+
+
+def _autoreset_mode(mode: object) -> AutoresetMode:
+    """An :class:`AutoresetMode`, its value (``"SameStep"``) or its name (``"same_step"``)."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    for member in AutoresetMode:
+        if isinstance(mode, str) and mode in (member.value, member.name, member.name.lower()):
+            return member
+    raise ValueError(
+        f"autoreset_mode = {mode!r}: expected an AutoresetMode, one of "
+        f"{[member.value for member in AutoresetMode]} or "
+        f"{[member.name.lower() for member in AutoresetMode]}"
+    )
+
+
+def _reset_mask(options: dict[str, Any] | None, num_envs: int) -> np.ndarray | None:
+    """``options["reset_mask"]`` checked as ``SyncVectorEnv`` checks it (None when absent)."""
+    if options is None or options.get("reset_mask") is None:
+        return None
+    mask = options["reset_mask"]
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (num_envs,):
+        raise ValueError(
+            f"options['reset_mask'] = {mask!r}: expected a boolean NumPy array of shape "
+            f"({num_envs},)"
+        )
+    if not mask.any():
+        raise ValueError("options['reset_mask'] has no True row: expected at least one to reset")
+    return mask
+
+
+def _restrict(infos: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """``infos`` with every ``"_key"`` mask, nested ones too, replaced by ``mask``."""
+    return {
+        key: mask.copy()
+        if key.startswith("_")
+        else _restrict(value, mask)
+        if isinstance(value, dict)
+        else value
+        for key, value in infos.items()
+    }
