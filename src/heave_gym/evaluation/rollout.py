@@ -1,6 +1,8 @@
 """Batched rollouts: one episode per row of a :func:`heave_gym.sb3.make_vec_env` batch, row i
 seeded ``seeds[i]``, which reproduces a single ``gym.make`` env reset with that seed step for
-step (tests/test_agents.py holds it)."""
+step (tests/test_agents.py holds it). A PyTorch policy predicts one row at a time
+(:class:`~heave_gym.evaluation.inference.ReproduciblePolicy`), so row i's actions are those the
+benchmark's one-env cell of seed ``seeds[i]`` computes, bit for bit."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from heave_gym.evaluation.inference import reproducible
 from heave_gym.evaluation.policies import PolicyFactory
 
 __all__ = ["evaluate", "rollout"]
@@ -29,7 +32,8 @@ def rollout(
     ----------
     policy
         Anything with SB3's ``predict`` that takes a batch ``(n, n_obs)``; told
-        ``episode_start`` True on each row's first step.
+        ``episode_start`` True on each row's first step. An SB3 model or policy predicts row
+        by row (:func:`~heave_gym.evaluation.inference.reproducible`).
     venv
         A :class:`heave_gym.sb3.HeaveCraneSB3VecEnv` (or a wrapper of one) of ``len(seeds)``
         rows. Rows that have ended keep stepping (their steps are not recorded) until every
@@ -49,6 +53,7 @@ def rollout(
         raise ValueError(f"seeds of length {len(seeds)}: expected one per row ({n})")
     if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
         raise ValueError(f"max_steps = {max_steps!r}: expected None or a positive integer")
+    policy = reproducible(policy)
     base.set_seeds(list(seeds))
     observation = venv.reset()
     limits = np.asarray(base.task.rig.joint_limits.as_list(), dtype=np.float64)
