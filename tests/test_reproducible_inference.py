@@ -42,16 +42,15 @@ def _set_threads(n: int) -> int:
 
 @pytest.fixture(scope="module")
 def agent() -> Any:
-    model, _, _ = load_policy(AGENT)
-    if model is None or not isinstance(model, ReproduciblePolicy):
-        pytest.fail(f"{AGENT} did not load as a ReproduciblePolicy: {type(model)}")
+    model, _, _ = load_policy(AGENT)  # the SB3 policy, as the benchmark's cells run it
     return model
 
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_a_batch_row_acts_as_the_one_env_cell(agent: Any, threads: int) -> None:
-    """Row 0 of a batch of three (``heave-gym evaluate``) against a single ``gym.make`` env
-    (a benchmark cell), seed for seed: the same actions bit for bit."""
+    """The rows of a batch of three (``heave-gym evaluate``, which predicts row by row)
+    against single ``gym.make`` envs (benchmark cells, one observation per call), seed for
+    seed: the same actions bit for bit."""
     before = _set_threads(threads)
     try:
         seeds = [1000, 1001, 1004]
@@ -70,6 +69,7 @@ def test_a_batch_row_acts_as_the_one_env_cell(agent: Any, threads: int) -> None:
 
 
 def test_one_and_two_threads_give_the_same_episode(agent: Any) -> None:
+    """A benchmark cell (one observation per call) under 1 and 2 torch threads."""
     episodes = []
     for threads in (1, 2):
         before = _set_threads(threads)

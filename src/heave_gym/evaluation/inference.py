@@ -13,9 +13,11 @@ Measured on the shipped agents, what changes the actions is
 
 and what does not (bit-identical actions): torch's thread count (1 or 2), ATen's own kernels
 (``ATEN_CPU_CAPABILITY`` default, AVX2 or AVX-512), oneDNN's ISA, and
-``torch.use_deterministic_algorithms``. So :class:`ReproduciblePolicy` runs the network on
-one observation at a time, on one torch thread, with deterministic algorithms, and
-:func:`pin_mkl_code_path` fixes MKL's path (conditional numerical reproducibility,
+``torch.use_deterministic_algorithms``. So :func:`heave_gym.evaluation.rollout` predicts
+through :class:`ReproduciblePolicy`: one observation at a time (as a benchmark cell, one
+``gym.make`` env, already does), on one torch thread, with deterministic algorithms; and
+loading a model (:func:`heave_gym.evaluation.load_model_file`) first calls
+:func:`pin_mkl_code_path`, which fixes MKL's path (conditional numerical reproducibility,
 ``MKL_CBWR``) before MKL first runs in the process. MKL guarantees equal results on every x86-64
 CPU for one path; machines without MKL (ARM builds of PyTorch) compute other roundings.
 """

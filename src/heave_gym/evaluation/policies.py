@@ -9,9 +9,9 @@ weights and plain data only, never an unpickled entry); one that cannot be rebui
 refused with one line naming :data:`TRUST_FLAG`, which loads it the Stable-Baselines3 way
 (unpickling its ``data``) and is said in the results (:data:`UNPICKLED_NOTE`). A shipped agent
 is checked against the package's manifest first (:mod:`heave_gym.evaluation.manifest`).
-A loaded model predicts through :class:`~heave_gym.evaluation.inference.ReproduciblePolicy`
-(one observation at a time, one torch thread, MKL's code path pinned), so its actions are the
-same in every evaluation and on every x86-64 machine.
+Loading a model first pins MKL's code path
+(:func:`~heave_gym.evaluation.inference.pin_mkl_code_path`), so its actions are the same on
+every x86-64 machine (and the same in a batch, :func:`heave_gym.evaluation.rollout`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from heave_gym.evaluation.inference import pin_mkl_code_path, reproducible
+from heave_gym.evaluation.inference import pin_mkl_code_path
 from heave_gym.evaluation.manifest import ManifestError, check_agent
 
 __all__ = [
@@ -203,8 +203,8 @@ def load_model_file(
 ) -> tuple[Any, dict[str, Any]]:
     """The policy of the SB3 model at ``path`` and its sibling metadata (``{}`` if none).
 
-    The policy predicts reproducibly (:func:`~heave_gym.evaluation.inference.reproducible`;
-    MKL's code path is pinned before the model is built). It is rebuilt from the file's
+    MKL's code path is pinned first (:func:`~heave_gym.evaluation.inference.
+    pin_mkl_code_path`: building the model runs MKL). The policy is rebuilt from the file's
     weights and plain data (:func:`heave_gym.safe_load.load_agent`, nothing unpickled); with
     ``trust_pickled``, a model that cannot be rebuilt so is loaded by Stable-Baselines3's
     ``load`` instead (:func:`heave_gym.sb3.load_model`). A shipped agent is first checked
@@ -233,15 +233,14 @@ def load_model_file(
     pin_mkl_code_path()  # before the model's initialisation first runs MKL
     try:
         metadata = read_metadata(path)
-        return reproducible(load_agent(path, metadata)), metadata
+        return load_agent(path, metadata), metadata
     except NeedsUnpicklingError as error:
         if not trust_pickled:
             raise _refusal(name, error) from None
     except (AgentFileError, ValueError) as error:
         raise UsageError(f"policy {name!r}: {str(path)!r} does not load ({error})") from None
     try:
-        model, metadata = load_model(path)  # the opt-in: SB3's load, which unpickles
-        return reproducible(model), metadata
+        return load_model(path)  # the opt-in: SB3's load, which unpickles
     except Exception as error:  # SB3 raises many types for a foreign file
         raise UsageError(f"policy {name!r}: {str(path)!r} does not load ({error})") from None
 
