@@ -1,8 +1,8 @@
 """A shipped agent acts the same in every evaluation (heave_gym.evaluation.inference): a
 batched ``evaluate`` row and the benchmark's one-env cell of the same seed take bit-identical
 actions under 1 and 2 torch threads, and a fresh process pins MKL's code path before its
-first product, as ``MKL_CBWR`` set at its start would (docs/benchmark.md, "Which rows
-reproduce")."""
+first product, as ``MKL_CBWR`` set at its start would
+(docs/benchmark.md, "Which rows reproduce")."""
 
 from __future__ import annotations
 
