@@ -1,25 +1,25 @@
 """A trained agent's actions computed the same way in every evaluation, on every machine.
 
 The crane's closed loop amplifies a last-bit difference in one action into a different
-episode: the shipped agents' per-seed metrics move by tens of per cent when the float32
-network is evaluated through another code path (docs/benchmark.md, "Which rows reproduce").
-Measured on the shipped agents, what changes the actions is
+episode: a shipped agent's metric on one seed moved by up to 87 % when its float32 network
+ran through another code path (docs/benchmark.md, "Which rows reproduce"). Measured on the
+shipped agents, what changes the actions is
 
 * the batch: PyTorch's CPU matrix product (Intel MKL's ``sgemm``) rounds a row of a batch of
-  five differently from the same row alone, so a batched ``heave-gym evaluate`` and the
-  benchmark's one-env cells disagreed;
+  five differently from the same observation alone, so a batched ``heave-gym evaluate`` and
+  the benchmark's one-env cells disagreed (and in a batch the thread count mattered too);
 * MKL's code path, which it picks for the CPU at run time (``MKL_CBWR`` unset): a CPU with
   other vector units takes another path, with other roundings.
 
-and what does not (bit-identical actions): torch's thread count (1 or 2), ATen's own kernels
-(``ATEN_CPU_CAPABILITY`` default, AVX2 or AVX-512), oneDNN's ISA, and
+What does not, one observation per call (bit-identical actions): torch's thread count (1 or
+2), ATen's own kernels (``ATEN_CPU_CAPABILITY`` default, AVX2 or AVX-512), oneDNN's ISA and
 ``torch.use_deterministic_algorithms``. So :func:`heave_gym.evaluation.rollout` predicts
 through :class:`ReproduciblePolicy`: one observation at a time (as a benchmark cell, one
 ``gym.make`` env, already does), on one torch thread, with deterministic algorithms; and
 loading a model (:func:`heave_gym.evaluation.load_model_file`) first calls
-:func:`pin_mkl_code_path`, which fixes MKL's path (conditional numerical reproducibility,
-``MKL_CBWR``) before MKL first runs in the process. MKL guarantees equal results on every x86-64
-CPU for one path; machines without MKL (ARM builds of PyTorch) compute other roundings.
+:func:`pin_mkl_code_path`, which fixes MKL's path (its conditional numerical reproducibility,
+``MKL_CBWR``) before MKL first runs in the process. For one path and one thread MKL gives the
+same results on every x86-64 CPU; a PyTorch without MKL (ARM builds) rounds otherwise.
 """
 
 from __future__ import annotations
