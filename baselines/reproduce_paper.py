@@ -382,6 +382,37 @@ def figures(episodes: dict[tuple[str, bool], Episode], out: Path) -> list[str]:
     return names
 
 
+REFERENCE_SCENARIOS = ("A", "B", "C")
+"""Where the model-based reference (``lqr-kf``) is compared with the paper's controller."""
+
+
+def reference_table(seeds: Sequence[int]) -> str:
+    """The paper's controller beside the model-based reference ``lqr-kf``
+    (:class:`heave_gym.controllers.LQRKFController`) on :data:`REFERENCE_SCENARIOS`: the metrics
+    table's columns, means over ``seeds``."""
+    from heave_gym.controllers import LQRKFController
+
+    lines = [
+        "| scenario | controller | " + " | ".join(label for _, label, _, _ in COLUMNS) + " |",
+        "|---|---|" + "---|" * len(COLUMNS),
+    ]
+    for scenario in REFERENCE_SCENARIOS:
+        for label, build in (("analytic", AnalyticController), ("lqr-kf", LQRKFController)):
+            runs = []
+            for seed in seeds:
+                env = gym.make(ENV_IDS[scenario])
+                try:
+                    runs.append(episode_metrics(record_episode(env, build(env), seed)))
+                finally:
+                    env.close()
+            cells = [
+                _number(_mean([getattr(m, metric) * scale for m in runs]), digits)
+                for metric, _, scale, digits in COLUMNS
+            ]
+            lines.append(f"| {scenario} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("reports") / "paper")
@@ -393,6 +424,7 @@ def main(argv: list[str] | None = None) -> int:
     results, first = measure(args.seeds, progress)
     progress.close()
     metrics, targets = table(results), target_table(results)
+    reference = reference_table(args.seeds)
     names = figures(first, args.out)
     command = f"python baselines/reproduce_paper.py {' '.join(argv or sys.argv[1:])}".strip()
     document = "\n".join(
@@ -410,6 +442,11 @@ def main(argv: list[str] | None = None) -> int:
             "",
             targets,
             "",
+            "The paper's controller beside the model-based reference `lqr-kf` (full-state LQR "
+            "with a Kalman filter, docs/model.md §13):",
+            "",
+            reference,
+            "",
             *[f"![{name}]({name})" for name in names],
             "",
         ]
@@ -418,6 +455,8 @@ def main(argv: list[str] | None = None) -> int:
     print(metrics)
     print()
     print(targets)
+    print()
+    print(reference)
     print(f"wrote {args.out / 'paper_results.md'} and {len(names)} figures")
     return 0
 

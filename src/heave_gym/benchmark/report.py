@@ -55,6 +55,10 @@ BUILTIN_DESCRIPTIONS = {
     "off.",
     BASELINE: "the full paper controller (the baseline): the same with the LQR that damps the "
     "payload swing. It is the normalised score's 1.",
+    "lqr-kf": "the model-based reference: in x one full-state LQR on the tool-point error, its "
+    "rate and the payload angle and rate, integrated into the velocity command, with a Kalman "
+    "filter on the measured payload angle and rate; in y the paper's tracking; designed on the "
+    "nominal rig (configs/controllers/lqr_kf.yaml, docs/model.md §13).",
 }
 """One line per built-in policy."""
 

@@ -1,11 +1,14 @@
 """Controllers that act on a heave_gym environment through its observations.
 
 :class:`AnalyticController` is the source paper's controller (docs/model.md §9) with the
-Stable-Baselines3 ``predict()`` interface, so one evaluator serves it and the RL agents.
+Stable-Baselines3 ``predict()`` interface, so one evaluator serves it and the RL agents;
+:class:`LQRKFController` the model-based reference (``lqr-kf``: full-state LQR with a Kalman
+filter, docs/model.md §13).
 """
 
 from __future__ import annotations
 
 from heave_gym.controllers.analytic import VALVE_MODE_PID, AnalyticController
+from heave_gym.controllers.lqr_kf import LQRKFController
 
-__all__ = ["VALVE_MODE_PID", "AnalyticController"]
+__all__ = ["VALVE_MODE_PID", "AnalyticController", "LQRKFController"]

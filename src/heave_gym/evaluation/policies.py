@@ -33,8 +33,9 @@ __all__ = [
     "pretrained_dir",
 ]
 
-BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic")
-"""The zero action, the paper's controller without and with compensation."""
+BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic", "lqr-kf")
+"""The zero action, the paper's controller without and with compensation, and the model-based
+reference (full-state LQR with a Kalman filter, :class:`heave_gym.controllers.LQRKFController`)."""
 BASELINE = "analytic"
 """The policy every evaluation is compared with: the paper's controller with compensation."""
 
@@ -107,6 +108,14 @@ def builtin_factory(name: str) -> PolicyFactory:
             return AnalyticController(env, compensation=compensation)
 
         return build
+    if name == "lqr-kf":
+
+        def build_reference(env: Any) -> Any:
+            from heave_gym.controllers import LQRKFController
+
+            return LQRKFController(env)
+
+        return build_reference
     raise UsageError(f"policy {name!r}: expected one of {list(BUILTIN_POLICIES)}")
 
 
