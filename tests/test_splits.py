@@ -30,10 +30,10 @@ def test_the_three_splits_are_defined_and_nominal_is_the_default() -> None:
 
 def test_ood_lies_beyond_the_randomisation_and_the_scenario_draws() -> None:
     ood = load_splits()["ood"]
-    params = ood.env["params"]
-    assert params["pendulum"]["mass"] > max(DEFAULT_RANDOMIZATION["pendulum.mass"])
+    plant = ood.plant
+    assert plant["pendulum.mass"] > max(DEFAULT_RANDOMIZATION["pendulum.mass"])
     for name in ("valve_command_latency", "mru_latency"):
-        assert params["sensors"][name] > max(DEFAULT_RANDOMIZATION[f"sensors.{name}"]), name
+        assert plant[f"sensors.{name}"] > max(DEFAULT_RANDOMIZATION[f"sensors.{name}"]), name
     hs = ood.env_kwargs("SeaState")["scenario_overrides"]["heave"]["hs"]
     assert min(hs) >= max(load_scenario("SeaState").heave.hs)
 
@@ -63,7 +63,9 @@ def test_benchmark_runs_every_policy_on_every_split(tmp_path: Path) -> None:
     ood = json.loads((tmp_path / "cells" / "analytic__A__11__ood.json").read_text())
     nominal = json.loads((tmp_path / "cells" / "analytic__A__11.json").read_text())
     assert ood["_identity"]["split"] == "ood" and ood["split"] == "ood"
-    assert ood["_identity"]["env_settings"]["params"]["pendulum"]["mass"] == 3.5
+    ranges = ood["_identity"]["env_settings"]["randomize_ranges"]
+    assert ranges["pendulum.mass"] == [3.5, 3.5]  # the plant, not the design rig
+    assert "params" not in ood["_identity"]["env_settings"]
     assert ood["rms_pendulum_angle_deg"] != nominal["rms_pendulum_angle_deg"]
     for split in ("nominal", "ood"):
         rows = results["splits"][split]["aggregates"]

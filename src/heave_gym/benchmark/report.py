@@ -59,6 +59,9 @@ BUILTIN_DESCRIPTIONS = {
     "rate and the payload angle and rate, integrated into the velocity command, with a Kalman "
     "filter on the measured payload angle and rate; in y the paper's tracking; designed on the "
     "nominal rig (configs/controllers/lqr_kf.yaml, docs/model.md §13).",
+    "analytic-oracle": "an oracle, not a baseline: the paper's controller redesigned at each "
+    "episode start for the row's true plant (a split's or a randomised draw's rig, "
+    "docs/protocol.md §5), which no agent can read; it shows what knowing the plant is worth.",
 }
 """One line per built-in policy."""
 

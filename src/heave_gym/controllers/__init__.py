@@ -3,12 +3,14 @@
 :class:`AnalyticController` is the source paper's controller (docs/model.md §9) with the
 Stable-Baselines3 ``predict()`` interface, so one evaluator serves it and the RL agents;
 :class:`LQRKFController` the model-based reference (``lqr-kf``: full-state LQR with a Kalman
-filter, docs/model.md §13).
+filter, docs/model.md §13). Both are designed on the task's design rig, never on a randomised
+or a split's plant; :class:`OracleController` redesigns either for each episode's true plant.
 """
 
 from __future__ import annotations
 
 from heave_gym.controllers.analytic import VALVE_MODE_PID, AnalyticController
 from heave_gym.controllers.lqr_kf import LQRKFController
+from heave_gym.controllers.oracle import OracleController
 
-__all__ = ["VALVE_MODE_PID", "AnalyticController", "LQRKFController"]
+__all__ = ["VALVE_MODE_PID", "AnalyticController", "LQRKFController", "OracleController"]

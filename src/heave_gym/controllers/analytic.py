@@ -68,6 +68,7 @@ from heave_gym.model.hydraulics import cylinder_geometry
 from heave_gym.model.layout import pack_params
 from heave_gym.params import (
     AnalyticParams,
+    RigParams,
     ServoParams,
     format_validation_error,
     merge_overrides,
@@ -150,6 +151,11 @@ class AnalyticController:
         mode). In ``valve`` mode they are merged onto servo.yaml with its PID replaced by
         :data:`VALVE_MODE_PID`. The kernel's own inner loops (``toolpoint_velocity`` and
         ``joint_velocity`` mode) are the env's and are not affected.
+    rig
+        The design rig the LQR and layers 3–4 are built on; default the task's ``rig``: the
+        nominal rig, or the rig of the env's own ``params``. A randomised draw or an evaluation
+        split changes only the plant (``task.plants``), never this; an oracle passes the true
+        plant here (:class:`heave_gym.controllers.OracleController`).
 
     Raises
     ------
@@ -184,6 +190,7 @@ class AnalyticController:
         *,
         analytic: Mapping[str, Any] | None = None,
         servo: Mapping[str, Any] | None = None,
+        rig: RigParams | None = None,
     ) -> None:
         task = _resolve_task(env_or_task)  # read for its configuration only, not kept
         self.action_mode: str = task.action_mode
@@ -204,7 +211,9 @@ class AnalyticController:
                     "baseline uses its own analytic.yaml gains; overrides cannot apply"
                 )
         self.control_period = float(task.control_period)
-        self.rig = task.rig
+        # the design rig: the task's (nominal, or the user's params), never a randomised or a
+        # split's plant (those change the plant through the randomisation, task.plants)
+        self.rig: RigParams = task.rig if rig is None else rig
         self.analytic: AnalyticParams = _with_overrides(task.analytic, analytic, "analytic")
         servo_params = task.servo
         if self.action_mode == "valve":
@@ -217,7 +226,7 @@ class AnalyticController:
         # env scalings (its own configuration, not this controller's overrides)
         self._speed_limit = float(task.analytic.toolpoint_speed_limit)
         self._joint_scale = np.asarray(task.servo.joint_velocity_limits, dtype=np.float64)
-        self._nominal = pack_params(task.rig)
+        self._nominal = pack_params(self.rig)
         self._gains = pack_servo(self.servo)
         ix = self.layout.index
         self._columns = ToolPointColumns.from_index(ix)

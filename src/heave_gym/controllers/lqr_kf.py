@@ -198,9 +198,9 @@ class LQRKFController(AnalyticController):
     lqr_kf
         Overrides merged onto ``configs/controllers/lqr_kf.yaml``, e.g.
         ``{"kalman": {"accel_noise": 1.0}}``.
-    analytic, servo
+    analytic, servo, rig
         Overrides for the y-direction tracking law and the layers 3–4 this controller runs,
-        as :class:`AnalyticController` takes them.
+        and the design rig (default the task's), as :class:`AnalyticController` takes them.
 
     Raises
     ------
@@ -218,6 +218,7 @@ class LQRKFController(AnalyticController):
         lqr_kf: Mapping[str, Any] | None = None,
         analytic: Mapping[str, Any] | None = None,
         servo: Mapping[str, Any] | None = None,
+        rig: RigParams | None = None,
     ) -> None:
         task = _resolve_task(env_or_task)
         if task.action_mode == "residual":
@@ -227,7 +228,7 @@ class LQRKFController(AnalyticController):
             )
         self.params = load_lqr_kf(lqr_kf)
         # compensation off: the law computes the tracking command, the x direction is replaced
-        super().__init__(task, compensation=False, analytic=analytic, servo=servo)
+        super().__init__(task, compensation=False, analytic=analytic, servo=servo, rig=rig)
         self.design = design_lqr_kf(self.rig, self.params, self.control_period)
 
     def _allocate(self, n: int) -> None:

@@ -173,6 +173,11 @@ class CraneTask:
 
     ``batched`` says how :meth:`step` takes actions: ``(n, dim)`` (vector envs; ``(dim,)`` is
     also accepted for n = 1) or, for the single env, exactly ``(dim,)``.
+
+    ``rig`` is the *design* rig, what a model-based controller is built on: the nominal rig with
+    the config's ``params``. ``plants[row]`` is the row's true rig this episode: ``rig`` itself,
+    or its randomised draw (``randomize``; the evaluation splits change the plant this way,
+    docs/protocol.md §5).
     """
 
     def __init__(self, n: int, config: EnvConfig, batched: bool = True) -> None:
@@ -237,6 +242,8 @@ class CraneTask:
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self.started = np.zeros(n, dtype=bool)  # reset since construction
         self.drawn: list[dict[str, float]] = [{} for _ in range(n)]  # randomised parameters
+        # the true rig per row (the plant): ``rig`` (the design rig) or its randomised draw
+        self.plants: list[RigParams] = [self.rig] * n
         self.in_plane = np.zeros(n, dtype=bool)  # the row's platform surges or pitches
         self.keys = np.zeros(n, dtype=np.uint64)
         self.steps = np.zeros(n, dtype=np.int64)
@@ -298,6 +305,7 @@ class CraneTask:
             rig, self.drawn[row] = self.randomization.draw(rng)
             self.batch.set_params(row, rig)
             self.sensor_vec[row] = sensors.sensor_vector(rig.sensors)
+        self.plants[row] = rig
         motion = self.scenario.draw_motion(rng, rig.platform)
         self.batch.set_base_motion(row, motion)
         self.in_plane[row] = self.platform_pose

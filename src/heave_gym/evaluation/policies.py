@@ -33,9 +33,11 @@ __all__ = [
     "pretrained_dir",
 ]
 
-BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic", "lqr-kf")
-"""The zero action, the paper's controller without and with compensation, and the model-based
-reference (full-state LQR with a Kalman filter, :class:`heave_gym.controllers.LQRKFController`)."""
+BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic", "lqr-kf", "analytic-oracle")
+"""The zero action, the paper's controller without and with compensation, the model-based
+reference (full-state LQR with a Kalman filter, :class:`heave_gym.controllers.LQRKFController`),
+all designed on the nominal (design) rig, and the paper's controller redesigned for each
+episode's true plant (an oracle, :class:`heave_gym.controllers.OracleController`)."""
 BASELINE = "analytic"
 """The policy every evaluation is compared with: the paper's controller with compensation."""
 
@@ -116,6 +118,14 @@ def builtin_factory(name: str) -> PolicyFactory:
             return LQRKFController(env)
 
         return build_reference
+    if name == "analytic-oracle":
+
+        def build_oracle(env: Any) -> Any:
+            from heave_gym.controllers import OracleController
+
+            return OracleController(env)
+
+        return build_oracle
     raise UsageError(f"policy {name!r}: expected one of {list(BUILTIN_POLICIES)}")
 
 

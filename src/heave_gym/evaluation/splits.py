@@ -4,6 +4,12 @@ A split is env arguments laid over a policy's own (an agent's training settings)
 arguments per scenario: ``nominal`` (the nominal rig), ``randomized`` (``randomize=True``,
 :data:`heave_gym.envs.randomization.DEFAULT_RANDOMIZATION`) and ``ood`` (out of distribution:
 a heavier payload, longer latencies and, on SeaState, a higher sea state).
+
+A split changes the *plant*, never the controllers' design model: its ``plant`` values
+(``{rig parameter path: value}``) become point ranges of the env's randomisation, so the task's
+design rig (``task.rig``: the nominal rig or the policy's own ``params``) stays what every
+model-based controller is built on, and only the simulated rig (``task.plants``) changes. The
+``analytic-oracle`` policy is the paper's controller redesigned for that true plant.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from heave_gym.envs.randomization import DEFAULT_RANDOMIZATION
 
 __all__ = ["DEFAULT_SPLITS", "SPLITS_FILE", "Split", "load_splits", "split_env_kwargs"]
 
@@ -32,10 +40,19 @@ class Split:
     description: str
     env: Mapping[str, Any]
     scenarios: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    plant: Mapping[str, float] = field(default_factory=dict)
 
     def env_kwargs(self, scenario: str) -> dict[str, Any]:
-        """The split's env arguments on ``scenario``."""
-        return _overlay(self.env, self.scenarios.get(scenario, {}))
+        """The split's env arguments on ``scenario``: with ``plant`` values, the randomisation
+        on and each value a point range (over ``DEFAULT_RANDOMIZATION`` when ``env`` randomises,
+        alone otherwise)."""
+        kwargs = _overlay(self.env, self.scenarios.get(scenario, {}))
+        if self.plant:
+            ranges = dict(DEFAULT_RANDOMIZATION) if kwargs.get("randomize") is True else {}
+            ranges.update({path: [value, value] for path, value in self.plant.items()})
+            kwargs["randomize"] = True
+            kwargs["randomize_ranges"] = ranges
+        return kwargs
 
 
 def _overlay(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
@@ -55,15 +72,27 @@ def _split(name: str, data: Any, path: Path) -> Split:
     where = f"{path.name}: {name}"
     if not isinstance(data, Mapping):
         raise ValueError(f"{where}: expected a mapping with description and env, got {data!r}")
-    unknown = set(data) - {"description", "env", "scenarios"}
+    unknown = set(data) - {"description", "env", "scenarios", "plant"}
     if unknown:
         raise ValueError(f"{where}: unknown keys {sorted(unknown)}; expected description, "
-                         "env, scenarios")  # fmt: skip
+                         "env, scenarios, plant")  # fmt: skip
     env = data.get("env") or {}
     scenarios = data.get("scenarios") or {}
+    plant = data.get("plant") or {}
     if not isinstance(env, Mapping) or not isinstance(scenarios, Mapping):
         raise ValueError(f"{where}: env and scenarios must be mappings")
-    return Split(name, str(data.get("description", "")), dict(env), dict(scenarios))
+    if not isinstance(plant, Mapping):
+        raise ValueError(f"{where}: plant = {plant!r}: expected a mapping of rig parameter "
+                         "paths to values (SI)")  # fmt: skip
+    for key in ("params", "randomize_ranges"):
+        if plant and key in env:
+            raise ValueError(f"{where}: env.{key} with plant: a split changes the plant "
+                             "through plant alone (the design rig stays the policy's)")  # fmt: skip
+    for path, value in plant.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{where}: plant[{path!r}] = {value!r}: expected a number (SI)")
+    plant = {str(path): float(value) for path, value in plant.items()}
+    return Split(name, str(data.get("description", "")), dict(env), dict(scenarios), plant)
 
 
 @cache
