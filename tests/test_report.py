@@ -219,7 +219,7 @@ def test_summary_csv_agrees_with_results_csv(run: tuple[Path, dict[str, Any]]) -
         rows = list(csv.DictReader(handle))
     checked = 0
     for row in rows:
-        if row["metric"].startswith(summary.NORMALISED_SCORE):
+        if row["metric"].startswith((summary.NORMALISED_SCORE, summary.RATIO)):
             continue
         info = summary.metric_info(row["metric"])
         assert row["unit"] == info.unit
@@ -239,6 +239,14 @@ def test_summary_csv_agrees_with_results_csv(run: tuple[Path, dict[str, Any]]) -
     assert checked == len(POLICIES) * len(summary.METRICS)
     scores = [r for r in rows if r["metric"].startswith(summary.NORMALISED_SCORE)]
     assert {r["policy"] for r in scores} == set(POLICIES)
+    # the ratio to the baseline: the per-seed primary metric over analytic's on that seed
+    ratios = {r["policy"]: r for r in rows if r["metric"].startswith(summary.RATIO)}
+    assert set(ratios) == set(POLICIES)
+    assert float(ratios["analytic"]["mean"]) == pytest.approx(1.0)
+    metric = ratios["none"]["metric"].split(":", 1)[1]
+    by = {(c["policy"], c["seed"]): float(c[metric]) for c in cells}
+    expected = [by["none", str(s)] / by["analytic", str(s)] for s in SEEDS]
+    assert float(ratios["none"]["mean"]) == pytest.approx(np.mean(expected), rel=1e-12)
 
 
 def test_every_png_is_valid_not_blank_and_in_the_report(run: tuple[Path, dict[str, Any]]) -> None:

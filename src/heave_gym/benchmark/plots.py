@@ -1,8 +1,9 @@
 """The benchmark's figures (PNG files written atomically), each titled, with labelled axes and
 units, and its intervals named:
 
-* ``summary.png``: per scenario the normalised score of its primary metric per policy
-  (0 = zero action, 1 = analytic baseline) with 95 % intervals;
+* ``summary.png``: per scenario the ratio of its primary metric to the analytic baseline's per
+  policy (log axis, IQM with its bootstrap interval, lower is better) beside the normalised
+  score (0 = zero action, 1 = analytic baseline) with 95 % intervals;
 * ``series_<scenario>.png``: the first seed's time series, x and y of the tool point in
   separate panels against the reference, the payload angle q4 with the ±2° settling band, the
   three valve spools, and the platform heave once (when the platform moves);
@@ -26,11 +27,15 @@ import numpy as np
 
 from heave_gym.benchmark.logs import read_progress
 from heave_gym.benchmark.summary import (
+    RATIO_MEANING,
+    SCORE_MEANING,
     ZERO_ACTION,
     Statistic,
     metric_info,
     normalised_scores,
     primary_metrics,
+    ratio_aggregate,
+    ratio_scores,
     run_groups,
     scenario_metrics,
     scenario_statistics,
@@ -196,14 +201,37 @@ def summary_figure(
     styles: PolicyStyles,
     out: Path,
 ) -> str:
-    """``summary.png``: one panel per scenario, the normalised score per policy with its 95 %
-    interval, reference lines at 0 (zero action) and 1 (analytic baseline)."""
+    """``summary.png``: one row per scenario, the ratio to the baseline per policy (log axis,
+    IQM with its 95 % bootstrap interval, a line at 1 = analytic) and the normalised score per
+    policy with its 95 % interval, reference lines at 0 (zero action) and 1 (analytic)."""
     plt = _pyplot()
-    columns = min(len(scenarios), 2)
-    rows = math.ceil(len(scenarios) / columns)
+    rows = len(scenarios)
     height = max(len(policies_on[s]) for s in scenarios) * 0.45 + 1.4
-    fig, axes = plt.subplots(rows, columns, figsize=(6.0 * columns, height * rows), squeeze=False)
-    for axis, scenario in zip(axes.flat, scenarios, strict=False):
+    fig, axes = plt.subplots(rows, 2, figsize=(12.0, height * rows), squeeze=False)
+    for ratio_axis, scenario in zip(axes[:, 0], scenarios, strict=True):
+        info = metric_info(primary[scenario])
+        ratios, reason = ratio_scores(records, scenario, info.name, policies_on[scenario])
+        ratio_axis.set_title(f"Scenario {scenario}: {info.label} / analytic's", fontsize=10)
+        ratio_axis.set_xlabel("ratio to analytic (-), log axis: lower is better, 1 = analytic")
+        if not ratios:
+            ratio_axis.text(0.5, 0.5, f"no ratio: {reason}", ha="center", va="center",
+                            transform=ratio_axis.transAxes, fontsize=9, wrap=True)  # fmt: skip
+            ratio_axis.set_yticks([])
+            continue
+        policies = list(ratios)
+        stats = [ratio_aggregate(ratios[p]) for p in policies]
+        centres = [centre for centre, *_ in stats]
+        errors = [(max(c - low, 0.0), max(high - c, 0.0)) for c, low, high, _ in stats]
+        ratio_axis.axvline(1.0, color="0.2", lw=1, ls="-")
+        _point_chart(ratio_axis, policies, centres, errors, styles)
+        positive = [c for c in centres if c > 0] + [
+            c - e[0] for c, e in zip(centres, errors, strict=True) if c - e[0] > 0
+        ]
+        if positive:
+            ratio_axis.set_xscale("log")
+            high = max(c + e[1] for c, e in zip(centres, errors, strict=True))
+            ratio_axis.set_xlim(min(min(positive), 1.0) / 1.5, max(high, 1.0) * 1.5)
+    for axis, scenario in zip(axes[:, 1], scenarios, strict=True):
         info = metric_info(primary[scenario])
         scores, reason = normalised_scores(records, scenario, info.name, policies_on[scenario])
         axis.set_title(f"Scenario {scenario}: score of {info.label}", fontsize=10)
@@ -227,14 +255,13 @@ def summary_figure(
         axis.axvline(0.0, color="0.5", lw=1, ls="--")
         axis.axvline(1.0, color="0.2", lw=1, ls="-")
         _point_chart(axis, policies, centres, errors, styles)
-    for axis in list(axes.flat)[len(scenarios) :]:
-        axis.set_visible(False)
     n = max(len({r["seed"] for r in records}), 1)
     fig.suptitle(
-        "Normalised score of each scenario's primary metric (higher is better)\n"
-        f"points: mean over {n} seed(s); bars: 95 % Student-t interval; dashed line: zero "
-        f"action `{ZERO_ACTION}`, solid line: `{BASELINE}`",
-        fontsize=10,
+        f"Left: {RATIO_MEANING} ({n} seed(s), bars: 95 % bootstrap interval).\n"
+        f"Right: {SCORE_MEANING} (mean, bars: 95 % Student-t interval; dashed line: "
+        f"`{ZERO_ACTION}`, solid line: `{BASELINE}`).",
+        fontsize=9,
+        wrap=True,
     )
     fig.tight_layout()
     name = "summary.png"

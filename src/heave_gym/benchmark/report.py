@@ -2,7 +2,9 @@
 
 Sections, in order: what was run (scenarios with their primary metric, policies, seeds, model
 tier, command, versions, commit), the metrics' glossary, how to read the numbers, the summary
-(normalised score of each scenario's primary metric, one table and ``summary.png``), then per
+(ratio to the baseline and normalised score of each scenario's primary metric, one table and
+``summary.png``), the headroom table (per split × scenario the built-in controllers' primary
+metric and ratio to the baseline), then per
 scenario the table of every metric and its figures. The statistics' rules are those of
 :mod:`heave_gym.benchmark.summary`. A stale agent (trained on another plant or scenario than
 today's, :func:`heave_gym.benchmark.policies.agent_staleness`) says so in its policy line,
@@ -19,7 +21,10 @@ from heave_gym.benchmark.policies import agent_staleness
 from heave_gym.benchmark.summary import (
     METRICS,
     NORMALISED_SCORE,
+    RATIO,
+    RATIO_MEANING,
     SCORE,
+    SCORE_MEANING,
     ZERO_ACTION,
     best_policy,
     format_estimate,
@@ -27,6 +32,8 @@ from heave_gym.benchmark.summary import (
     metric_info,
     normalised_scores,
     primary_metrics,
+    ratio_aggregate,
+    ratio_scores,
     scenario_metrics,
     scenario_statistics,
     split_records,
@@ -66,9 +73,11 @@ BUILTIN_DESCRIPTIONS = {
 """One line per built-in policy."""
 
 FIGURE_CAPTIONS = {
-    "summary": "Normalised score of each scenario's primary metric per policy (points: mean "
-    "over seeds, bars: 95 % Student-t interval; dashed line at 0 = zero action, solid line at "
-    "1 = analytic baseline).",
+    "summary": "Left: ratio of each scenario's primary metric to the analytic baseline's on the "
+    "same seeds per policy (log axis; points: IQM over seeds, bars: 95 % bootstrap interval; "
+    "line at 1 = analytic, lower is better). Right: normalised score (points: mean over seeds, "
+    "bars: 95 % Student-t interval; dashed line at 0 = zero action, solid line at 1 = "
+    "analytic).",
     "series": "Time series of the first seed, one line style and colour per policy: the tool "
     "point's global x and y against the reference (black dotted), the payload angle q4 with "
     "the ±2° settling band (grey), the three spool positions (±1 = fully open) and, when the "
@@ -183,6 +192,12 @@ def _glossary() -> list[str]:
         f"good as the paper's controller, above 1 better than it, below 0 worse than doing "
         f"nothing |"
     )
+    lines.append(
+        f"| ratio to analytic (`{RATIO}`) | dimensionless | lower | a scenario's primary "
+        f"metric m over `{BASELINE}`'s on the same split and seed, m / m_analytic (inverted for "
+        f"a metric where more is better), IQM over runs × seeds: 0.2× = five times better than "
+        f"the paper's controller, 1× = as good, 2× = twice as bad |"
+    )
     return [*lines, ""]
 
 
@@ -205,8 +220,11 @@ def _reading(n_seeds: int) -> list[str]:
         "- `results.csv`: every metric per policy × scenario × seed in SI units (m, rad and "
         "degrees as named, s, J); `summary.csv`: these tables' statistics per policy × "
         "scenario × metric in the report's units (column `unit`), with n, the seeds with a "
-        "finite value, mean, interval, median and range, and the normalised score as metric "
+        "finite value, mean, interval, median and range, the ratio to the baseline as metric "
+        f"`{RATIO}:<primary metric>` and the normalised score as metric "
         f"`{NORMALISED_SCORE}:<primary metric>`.",
+        f"- The headline comparison is the {RATIO_MEANING}.",
+        f"- The {SCORE_MEANING}.",
         "",
     ]
 
@@ -220,11 +238,16 @@ def _summary_table(
     lines = [
         "## Summary",
         "",
-        "Per scenario, its primary metric and the normalised score (0 = zero action, 1 = "
-        "analytic baseline, higher is better) per policy, mean ± 95 % interval over seeds.",
+        "Per scenario, its primary metric (mean ± 95 % interval over seeds), the ratio to "
+        "the baseline (IQM [95 % bootstrap interval], P(improvement over analytic)) and the "
+        "normalised score (mean ± 95 % interval) per policy.",
         "",
-        "| scenario | policy | primary metric | normalised score |",
-        "|---|---|---|---|",
+        f"- {RATIO_MEANING[0].upper()}{RATIO_MEANING[1:]}.",
+        f"- {SCORE_MEANING[0].upper()}{SCORE_MEANING[1:]}.",
+        "",
+        "| scenario | policy | primary metric | ratio to analytic [95 % CI] | P(improvement) "
+        "| normalised score |",
+        "|---|---|---|---|---|---|",
     ]
     notes = []
     for scenario in config.scenarios:
@@ -234,6 +257,9 @@ def _summary_table(
         scores, reason = normalised_scores(records, scenario, info.name, policies)
         if reason:
             notes.append(f"No normalised score on {scenario}: {reason}.")
+        ratios, ratio_reason = ratio_scores(records, scenario, info.name, policies)
+        if ratio_reason and not ratios:
+            notes.append(f"No ratio to the baseline on {scenario}: {ratio_reason}.")
         fresh = [p for p in table if p not in stale]
         metric_best = best_policy({p: table[p][info.name] for p in fresh}, info)
         fresh_scores = {p: score for p, score in scores.items() if p not in stale}
@@ -247,8 +273,14 @@ def _summary_table(
                 score = format_estimate(scores[policy].mean, scores[policy].half_width)
             if policy == score_best:
                 score = f"**{score}**"
+            ratio, better = "–", "–"
+            if policy in ratios:
+                centre, low, high, chance = ratio_aggregate(ratios[policy])
+                ratio = format_interval(centre, low, high, SCORE_RESOLUTION) + "×"
+                better = f"{chance:.2f}"
             lines.append(
-                f"| {scenario} | {_shown(policy, stale)} | {info.label}: {value} | {score} |"
+                f"| {scenario} | {_shown(policy, stale)} | {info.label}: {value} | {ratio} "
+                f"| {better} | {score} |"
             )
     lines.append("")
     if stale & {p for s in config.scenarios for p in config.policies_on(s)}:
@@ -325,8 +357,10 @@ def _splits_section(
         "## Robustness splits",
         "",
         "Every policy, the baseline included, ran on each split. Per split × scenario × "
-        "policy: the interquartile mean (IQM) of the normalised score of the scenario's "
-        "primary metric over training runs × evaluation seeds, with its 95 % stratified "
+        "policy: the IQM of the ratio of the scenario's primary metric to the baseline's on "
+        "the same seeds (lower is better, 0.2× = five times better) with its 95 % stratified "
+        "bootstrap interval; the interquartile mean (IQM) of the normalised score of the "
+        "scenario's primary metric over training runs × evaluation seeds, with its 95 % stratified "
         "bootstrap interval (seeds resampled, then runs within each seed), and the "
         "probability of improvement P(policy > analytic): the chance that a run of the "
         "policy scores more than the baseline on the same seed (0.5 = no difference), with "
@@ -344,12 +378,18 @@ def _splits_section(
             lines += ["No score: a reference policy (`none`, `analytic`) did not run.", ""]
             continue
         lines += [
-            "| scenario | policy | runs × seeds | IQM normalised score [95 % CI] | "
-            "P(improvement over analytic) [95 % CI] |",
-            "|---|---|---|---|---|",
+            "| scenario | policy | runs × seeds | IQM ratio to analytic [95 % CI] | "
+            "IQM normalised score [95 % CI] | P(improvement over analytic) [95 % CI] |",
+            "|---|---|---|---|---|---|",
         ]
         for row in rows:
             score = format_interval(row["iqm"], row["iqm_low"], row["iqm_high"], SCORE_RESOLUTION)
+            ratio = "–"
+            if row.get("ratio") is not None:
+                ratio = format_interval(
+                    row["ratio"], row["ratio_low"], row["ratio_high"], SCORE_RESOLUTION
+                )
+                ratio += "×"
             better = format_interval(
                 row["improvement"], row["improvement_low"], row["improvement_high"]
             )
@@ -357,7 +397,7 @@ def _splits_section(
             runs_stale = any(p == group or p.startswith(f"{group}_s") for p in stale)
             shown = f"`{group}` {STALE_MARK}" if runs_stale else f"`{group}`"
             lines.append(f"| {row['scenario']} | {shown} | {row['runs']} × "
-                         f"{row['episodes']} | {score} | {better} |")  # fmt: skip
+                         f"{row['episodes']} | {ratio} | {score} | {better} |")  # fmt: skip
         lines.append("")
     return lines
 

@@ -8,6 +8,13 @@ precision from the interval). Here:
   the zero action scores 0 and the analytic baseline 1 (the reference-policy normalisation of
   RL benchmarks): ``(m_none − m) / (m_none − m_analytic)`` per seed, for a metric where less is
   better, with the two references' means over the seeds.
+* The ratio to the baseline is the headline comparison (issue 28): per seed the primary
+  metric over the analytic baseline's on the same split and seed, m / m_analytic (inverted for
+  a metric where more is better), so lower is better and a policy five times better than the
+  baseline reads 0.2×; aggregated by IQM over runs × seeds with the stratified-bootstrap
+  interval and P(improvement) beside it. The normalised score saturates near 1 (the baseline
+  is already close to a perfect score on every primary metric), so it only says whether a
+  policy does the task at all.
 * "Best" is marked only among the policies that attempt the task (all but the zero action)
   and only where the best policy's interval does not overlap any other such policy's.
 """
@@ -47,6 +54,8 @@ from heave_gym.evaluation.statistics import (
 __all__ = [
     "METRICS",
     "NORMALISED_SCORE",
+    "RATIO",
+    "RATIO_INFO",
     "SCORE",
     "ZERO_ACTION",
     "MetricInfo",
@@ -58,7 +67,10 @@ __all__ = [
     "format_statistic",
     "metric_info",
     "normalised_scores",
+    "paired_ratios",
     "primary_metrics",
+    "ratio_aggregate",
+    "ratio_scores",
     "run_groups",
     "scenario_metrics",
     "scenario_statistics",
@@ -84,6 +96,33 @@ SCORE = MetricInfo(
     "baseline (see normalised_scores)",
 )
 """The normalised score as a metric (for marking the best)."""
+
+RATIO = "ratio_to_analytic"
+"""The name of the ratio to the baseline in ``summary.csv``."""
+
+RATIO_INFO = MetricInfo(
+    RATIO,
+    "ratio to analytic (-)",
+    "-",
+    1.0,
+    "min",
+    "a scenario's primary metric over the analytic baseline's on the same seed, m / m_analytic "
+    "(lower is better; 0.2 = five times better, 1 = as good)",
+)
+"""The ratio to the baseline as a metric (for marking the best)."""
+
+RATIO_MEANING = (
+    "ratio to analytic: the primary metric over the paper controller's on the same split and "
+    "seeds, m / m_analytic, IQM over runs × seeds; lower is better, 1× = as good as the "
+    "paper's controller, 0.2× = five times better"
+)
+"""The one line that says what the ratio means (report, figure)."""
+
+SCORE_MEANING = (
+    "normalised score: does the policy do the task at all; 0 = the zero action, 1 = the "
+    "paper's controller (near a perfect score already, so it cannot show a better controller)"
+)
+"""The one line that says what the normalised score means (report, figure)."""
 
 
 def primary_metrics(scenarios: Sequence[str]) -> dict[str, str]:
@@ -221,6 +260,57 @@ def normalised_scores(
     return scores, None
 
 
+def paired_ratios(
+    records: Sequence[Mapping[str, Any]], scenario: str, policy: str, metric: str
+) -> tuple[list[int], np.ndarray] | str:
+    """Seeds and per-seed ratios of ``policy``'s ``metric`` to the baseline's on the same seed,
+    m / m_analytic (m_analytic / m for a metric where more is better, so lower is better
+    either way); a reason (str) where the ratio is undefined."""
+    info = metric_info(metric)
+    if info.can_be_infinite:
+        return f"{info.label} can be infinite; a ratio needs finite values"
+    base_seeds, base = _values(records, scenario, BASELINE, metric)
+    if not base:
+        return f"the baseline `{BASELINE}` did not run on {scenario}"
+    seeds, values = _values(records, scenario, policy, metric)
+    if not values:
+        return f"`{policy}` did not run on {scenario}"
+    lookup = dict(zip(base_seeds, base, strict=True))
+    if not set(seeds) <= set(lookup):
+        return f"`{policy}` ran on seeds the baseline did not"
+    m = np.asarray(values, dtype=np.float64)
+    b = np.array([lookup[seed] for seed in seeds])
+    numerator, denominator = (m, b) if info.better == "min" else (b, m)
+    if not (np.all(np.isfinite(m)) and np.all(np.isfinite(b)) and np.all(denominator > 0)):
+        return f"{info.label} is zero or not finite on a seed; no ratio"
+    return seeds, numerator / denominator
+
+
+def ratio_scores(
+    records: Sequence[Mapping[str, Any]], scenario: str, metric: str, policies: Sequence[str]
+) -> tuple[dict[str, np.ndarray], str | None]:
+    """Per policy its per-seed ratios to the baseline (:func:`paired_ratios`), and the reason
+    of the first policy without one (None if all have one)."""
+    out, reason = {}, None
+    for policy in policies:
+        result = paired_ratios(records, scenario, policy, metric)
+        if isinstance(result, str):
+            reason = reason or result
+            continue
+        out[policy] = result[1]
+    return out, reason
+
+
+def ratio_aggregate(ratios: np.ndarray) -> tuple[float, float, float, float]:
+    """IQM of a (runs, seeds) matrix (or a seeds vector) of ratios to the baseline, its 95 %
+    stratified-bootstrap interval and P(improvement): the chance that a run's ratio on a seed
+    is below 1 (the baseline's, ties half)."""
+    matrix = np.atleast_2d(np.asarray(ratios, dtype=np.float64))
+    low, high = bootstrap_interval(matrix)
+    better = probability_of_improvement(-matrix, -np.ones((1, matrix.shape[1])))
+    return iqm(matrix), low, high, better
+
+
 def summary_rows(
     records: Sequence[Mapping[str, Any]],
     scenarios: Sequence[str],
@@ -233,9 +323,14 @@ def summary_rows(
     for split, scenario in _split_scenarios(records, scenarios):
         subset = split_records(records, split)
         scores, _ = normalised_scores(subset, scenario, primary[scenario], policies_on[scenario])
+        ratios, _ = ratio_scores(subset, scenario, primary[scenario], policies_on[scenario])
         table = scenario_statistics(subset, scenario, policies_on[scenario])
         for policy, row in table.items():
             entries = [(name, metric_info(name).unit, stat) for name, stat in row.items()]
+            if policy in ratios:
+                entries.append(
+                    (f"{RATIO}:{primary[scenario]}", "-", statistic(list(ratios[policy])))
+                )
             if policy in scores:
                 entries.append((f"{NORMALISED_SCORE}:{primary[scenario]}", "-", scores[policy]))
             for name, unit, stat in entries:
@@ -329,6 +424,9 @@ class RunAggregate:
         Interquartile mean and its 95 % stratified-bootstrap interval.
     improvement, improvement_low, improvement_high : float
         Probability of improvement over the analytic baseline and its 95 % interval.
+    ratio, ratio_low, ratio_high : float or None
+        IQM of the per-seed ratio of the primary metric to the baseline's (m / m_analytic,
+        lower is better) and its 95 % stratified-bootstrap interval; None where undefined.
     """
 
     runs: int
@@ -339,6 +437,9 @@ class RunAggregate:
     improvement: float
     improvement_low: float
     improvement_high: float
+    ratio: float | None = None
+    ratio_low: float | None = None
+    ratio_high: float | None = None
 
 
 def _score_matrix(
@@ -355,6 +456,24 @@ def _score_matrix(
             return None
         seeds = run_seeds
         rows.append(normalise(values, zero, baseline))
+    return np.array(rows) if rows else None
+
+
+def _ratio_matrix(
+    records: Sequence[Mapping[str, Any]], scenario: str, runs: Sequence[str], metric: str
+) -> np.ndarray | None:
+    """(runs, episodes) ratios to the baseline; None where undefined or seeds differ."""
+    rows, seeds = [], None
+    for policy in runs:
+        result = paired_ratios(records, scenario, policy, metric)
+        if isinstance(result, str):
+            if result.endswith("did not run on " + scenario) and policy != BASELINE:
+                continue
+            return None
+        if seeds is not None and result[0] != seeds:
+            return None
+        seeds = result[0]
+        rows.append(result[1])
     return np.array(rows) if rows else None
 
 
@@ -384,9 +503,13 @@ def aggregate_rows(
                 continue
             low, high = bootstrap_interval(matrix)
             p_low, p_high = probability_of_improvement_interval(matrix, reference)
+            ratio = _ratio_matrix(subset, scenario, runs, metric)
+            ratio_stats = (None, None, None)
+            if ratio is not None and ratio.shape[1] == matrix.shape[1]:
+                ratio_stats = (iqm(ratio), *bootstrap_interval(ratio))
             aggregate = RunAggregate(
                 matrix.shape[0], matrix.shape[1], iqm(matrix), low, high,
-                probability_of_improvement(matrix, reference), p_low, p_high,
+                probability_of_improvement(matrix, reference), p_low, p_high, *ratio_stats,
             )  # fmt: skip
             out.append({"split": split, "scenario": scenario, "policy": group,
                         "metric": f"{NORMALISED_SCORE}:{metric}",
