@@ -443,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
             targets,
             "",
             "The paper's controller beside the model-based reference `lqr-kf` (full-state LQR "
-            "with a Kalman filter, docs/model.md §13):",
+            "with a Kalman filter, docs/model.md §11.3):",
             "",
             reference,
             "",

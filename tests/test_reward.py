@@ -86,3 +86,89 @@ def test_return_ranks_the_builtins_like_the_primary_metric(env_id: str) -> None:
             # every primary metric is "less is better"
             assert (return_a > return_b) == (metric_a < metric_b), (a, b, results)
     assert ranked >= 2, results  # the zero action is always separated from the baseline
+
+
+# --- issue 28: the return over a family of controllers, against the primary metric ---------------
+FAMILY: dict[str, dict | None] = {
+    "none": None,
+    "analytic-nocomp": None,
+    "analytic": None,
+    "lqr-kf": None,
+    "tracking.kp x0.5": {"tracking": {"kp": 1.0}},
+    "tracking.kp x2": {"tracking": {"kp": 4.0}},
+    "lqr.accel_max 0.3": {"lqr": {"accel_max": 0.3}},
+    "lqr.filter_hz 0.5": {"lqr": {"filter_hz": 0.5}},
+}
+"""Eight controllers per scenario: the built-ins, the reference and weakened variants of the
+paper's controller (``AnalyticController(env, analytic={...})``)."""
+FAMILY_SEEDS = [1000, 1001, 1002, 1003, 1004]
+KNOWN_MISRANKED = {
+    "A": {("analytic", "tracking.kp x0.5"), ("analytic", "lqr.filter_hz 0.5")},
+    "Vessel": {("tracking.kp x0.5", "tracking.kp x2")},
+}
+"""Pairs the return still orders against the primary metric (docs/protocol.md §3): A's residual
+swing counts only from 5 s on, and kp = 1.0 or a 0.5 Hz filter damp the first 5 s faster (less
+q4², payload and tool-point error over the episode) but leave more swing after them, which no
+per-step reward summed over the whole episode can see; on Vessel kp = 4.0 is better on most
+seeds (mean of per-seed RMS) but worse on the two rough seeds, which dominate a sum of
+squares."""
+
+
+def _family(
+    scenario: str, names: tuple[str, ...] = tuple(FAMILY)
+) -> dict[str, tuple[float, float]]:
+    """Per controller ``names`` of :data:`FAMILY` (mean return, mean primary metric) over the
+    seeds."""
+    from heave_gym.controllers import AnalyticController
+    from heave_gym.envs import ENV_IDS
+    from heave_gym.evaluation.rollout import evaluate
+
+    primary = load_scenario(scenario).primary_metric
+    out = {}
+    for name in names:
+        overrides = FAMILY[name]
+        if overrides is None:
+            policy = builtin_factory(name)
+        else:
+            policy = lambda env, o=overrides: AnalyticController(env, analytic=o)  # noqa: E731
+        runs = evaluate(policy, ENV_IDS[scenario], {}, FAMILY_SEEDS)
+        out[name] = (
+            float(np.mean([m.episode_return for m in runs])),
+            float(np.mean([getattr(m, primary) for m in runs])),
+        )
+    return out
+
+
+def _misranked(results: dict[str, tuple[float, float]]) -> set[tuple[str, str]]:
+    """Pairs whose primary metric differs by ≥ SEPARATION and whose return orders them the
+    other way (every primary metric is "less is better")."""
+    names = list(results)
+    bad = set()
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (return_a, metric_a), (return_b, metric_b) = results[a], results[b]
+            if abs(metric_a - metric_b) < SEPARATION * max(abs(metric_a), abs(metric_b)):
+                continue
+            if (return_a > return_b) != (metric_a < metric_b):
+                bad.add((a, b))
+    return bad
+
+
+@pytest.mark.parametrize("scenario", ["A", "B", "C", "SeaState", "Vessel"])
+def test_return_ranks_a_family_of_controllers_like_the_primary_metric(scenario: str) -> None:
+    """Every pair of the eight controllers whose primary metric differs by ≥ 10 % is ordered by
+    the return as by the metric, but for the pairs of :data:`KNOWN_MISRANKED`, which are
+    asserted to still be misranked (so the set shrinks when the reward is fixed)."""
+    results = _family(scenario)
+    assert _misranked(results) == KNOWN_MISRANKED.get(scenario, set()), results
+
+
+def test_the_issue_counterexamples_on_c_and_seastate_now_agree() -> None:
+    """Issue 28's C and SeaState counterexamples (lqr.accel_max = 0.3 above analytic in return
+    while leaving more swing): with the payload error as primary metric (docs/model.md §12) the
+    weaker LQR holds the payload closer (it moves the tool point less), so the metric and the
+    return agree; A's (tracking.kp = 1.0) is in KNOWN_MISRANKED."""
+    for scenario in ("C", "SeaState"):
+        results = _family(scenario, ("analytic", "lqr.accel_max 0.3"))
+        (r_weak, m_weak), (r_base, m_base) = results["lqr.accel_max 0.3"], results["analytic"]
+        assert (r_weak > r_base) == (m_weak < m_base), (scenario, results)

@@ -44,7 +44,14 @@ from heave_gym.evaluation import BASELINE, NOT_A_GIT_CHECKOUT, agent_metadata, w
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits
 from heave_gym.evaluation.statistics import format_interval
 
-__all__ = ["STALE_MARK", "policy_description", "render_report", "write_report"]
+__all__ = [
+    "HEADROOM_POLICIES",
+    "STALE_MARK",
+    "headroom_table",
+    "policy_description",
+    "render_report",
+    "write_report",
+]
 
 STALE_MARK = "†"
 """Beside a stale agent's name in the tables (footnoted under each table)."""
@@ -65,7 +72,7 @@ BUILTIN_DESCRIPTIONS = {
     "lqr-kf": "the model-based reference: in x one full-state LQR on the tool-point error, its "
     "rate and the payload angle and rate, integrated into the velocity command, with a Kalman "
     "filter on the measured payload angle and rate; in y the paper's tracking; designed on the "
-    "nominal rig (configs/controllers/lqr_kf.yaml, docs/model.md §13).",
+    "nominal rig (configs/controllers/lqr_kf.yaml, docs/model.md §11.3).",
     "analytic-oracle": "an oracle, not a baseline: the paper's controller redesigned at each "
     "episode start for the row's true plant (a split's or a randomised draw's rig, "
     "docs/protocol.md §5), which no agent can read; it shows what knowing the plant is worth.",
@@ -402,6 +409,66 @@ def _splits_section(
     return lines
 
 
+HEADROOM_POLICIES = ("none", "analytic-nocomp", "analytic", "lqr-kf", "analytic-oracle")
+"""The built-in controllers of the headroom table, from doing nothing to the oracle."""
+
+
+def headroom_table(
+    records: Sequence[Mapping[str, Any]], scenarios: Sequence[str], splits: Sequence[str]
+) -> list[str]:
+    """The headroom table (issue 28) as Markdown lines: per scenario × split, for each of
+    :data:`HEADROOM_POLICIES` that ran, the primary metric (mean ± 95 % interval over seeds)
+    and its ratio to the baseline's on the same seeds (IQM [95 % bootstrap interval]); empty
+    when none of them ran."""
+    primary = primary_metrics(scenarios)
+    present = [p for p in HEADROOM_POLICIES if any(r["policy"] == p for r in records)]
+    if not present:
+        return []
+    lines = [
+        "| scenario | split | primary metric | " + " | ".join(f"`{p}`" for p in present) + " |",
+        "|---|---|---|" + "---|" * len(present),
+    ]
+    for scenario in scenarios:
+        info = metric_info(primary[scenario])
+        for split in splits:
+            subset = split_records(records, split)
+            table = scenario_statistics(subset, scenario, present)
+            if not table:
+                continue
+            ratios, _ = ratio_scores(subset, scenario, info.name, list(table))
+            cells = []
+            for policy in present:
+                if policy not in table:
+                    cells.append("–")
+                    continue
+                text = format_statistic(table[policy][info.name], info)
+                if policy in ratios:
+                    centre, low, high, _ = ratio_aggregate(ratios[policy])
+                    text += f"; {format_interval(centre, low, high, SCORE_RESOLUTION)}×"
+                cells.append(text)
+            lines.append(f"| {scenario} | {split} | {info.label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _headroom_section(results: Mapping[str, Any], config: Any, splits: Sequence[str]) -> list[str]:
+    lines = headroom_table(results["cells"], config.scenarios, splits)
+    if not lines:
+        return []
+    return [
+        "## Headroom",
+        "",
+        "How far the built-in controllers are from each other and from the model-based "
+        "reference, per scenario and split: the primary metric (mean ± 95 % interval over "
+        "seeds; `none` does nothing, `analytic-nocomp` tracks without damping, `analytic` is "
+        "the paper's controller, `lqr-kf` the model-based reference, `analytic-oracle` the "
+        "paper's controller redesigned for each episode's true plant) and, after the "
+        f"semicolon, its {RATIO_MEANING} (IQM [95 % bootstrap interval]).",
+        "",
+        *lines,
+        "",
+    ]
+
+
 def render_report(config: Any, results: Mapping[str, Any], plots: Sequence[str]) -> str:
     """The Markdown report of a benchmark run (``results`` as
     :func:`heave_gym.benchmark.statistics.results_document` writes it); ``plots`` are the PNG
@@ -410,8 +477,9 @@ def render_report(config: Any, results: Mapping[str, Any], plots: Sequence[str])
     records = split_records(results["cells"], splits[0])  # the tables below the summary
     primary = primary_metrics(config.scenarios)
     stale = _stale_policies(config.policies)
+    headroom = _headroom_section(results, config, splits)
     sections = ["What was run", "Metrics", "How to read the numbers", "Robustness splits",
-                "Summary"]  # fmt: skip
+                *(["Headroom"] if headroom else []), "Summary"]  # fmt: skip
     sections += [f"Scenario {s}" for s in config.scenarios]
     sections += ["Learning curves"] if "learning_curves.png" in plots else []
     anchors = [f"[{s}](#{s.lower().replace(' ', '-')})" for s in sections]
@@ -435,6 +503,7 @@ def render_report(config: Any, results: Mapping[str, Any], plots: Sequence[str])
         *_glossary(),
         *_reading(len(config.seeds)),
         *_splits_section(results, splits, stale),
+        *headroom,
         *_summary_table(records, config, primary, stale),
     ]
     if "summary.png" in plots:

@@ -3,7 +3,7 @@
 :class:`AnalyticController` is the source paper's controller (docs/model.md §9) with the
 Stable-Baselines3 ``predict()`` interface, so one evaluator serves it and the RL agents;
 :class:`LQRKFController` the model-based reference (``lqr-kf``: full-state LQR with a Kalman
-filter, docs/model.md §13). Both are designed on the task's design rig, never on a randomised
+filter, docs/model.md §11.3). Both are designed on the task's design rig, never on a randomised
 or a split's plant; :class:`OracleController` redesigns either for each episode's true plant.
 """
 

@@ -3,7 +3,7 @@
 The paper's law (:class:`~heave_gym.controllers.AnalyticController`) damps the swing with an LQR
 on the pendulum alone, added to a separate position loop, and conditions the measured angle with
 a low-pass and a leak. This controller designs one loop for both in the x direction
-(docs/model.md §13):
+(docs/model.md §11.3):
 
 * **Model** (the design rig, discretised with a zero-order hold at the control period): the
   tool-point error e = x − x_ref and its rate ė, a double integrator of the horizontal

@@ -1,5 +1,5 @@
 # The model-based reference controller `lqr-kf` (heave_gym.controllers.LQRKFController,
-# docs/model.md §13): in x, a full-state discrete LQR on (tool-point error e, its rate ė, q4, q̇4)
+# docs/model.md §11.3): in x, a full-state discrete LQR on (tool-point error e, its rate ė, q4, q̇4)
 # with the horizontal tool-point acceleration as input, integrated into the velocity command;
 # the pendulum state comes from a steady-state Kalman filter on the measured angle and rate.
 # In y it is analytic.yaml's tracking law. Designed on the task's design rig (the nominal rig,

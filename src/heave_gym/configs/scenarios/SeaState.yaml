@@ -2,9 +2,9 @@
 # into the platform's ±0.30 m stroke, and a random start angle of the payload.
 name: SeaState
 description: "Hold the tool point at global [1.0, 1.0] m in irregular JONSWAP heave (pure heave, the paper's platform) with a payload released from up to 20°; beyond the paper, it tests whether the compensation removes the swing under a continuous irregular disturbance: the RMS angle from 20 s on is the swing left once the released one could have been damped."
-primary_metric: rms_residual_pendulum_angle_deg  # RMS |q4| from 20 s on (metrics.residual_from):
-                                                 # the swing left under the sea, not the release
-                                                 # angle (the peak) nor the release's decay alone
+primary_metric: rms_payload_error  # RMS payload distance from its rest position below the
+                                   # global reference: where the payload is, which the swing
+                                   # angle alone (at a floor set by the drive) no longer tells
 duration: 60.0                # s
 reference:
   kind: hold
