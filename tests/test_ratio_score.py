@@ -75,3 +75,16 @@ def test_ratio_is_undefined_where_it_must_be() -> None:
     without_baseline = [r for r in records if r["policy"] != "analytic"]
     reason = paired_ratios(without_baseline, "A", "better", METRIC)
     assert isinstance(reason, str) and "baseline" in reason
+
+
+def test_the_headroom_table_has_a_row_per_scenario_and_split() -> None:
+    from heave_gym.benchmark.report import headroom_table
+
+    records = _records()
+    records += [{**r, "split": "ood"} for r in records]
+    lines = headroom_table(records, ["A"], ["nominal", "ood"])
+    assert lines[0].startswith("| scenario | split | primary metric | `none` | `analytic` |")
+    rows = [line for line in lines[2:] if line.startswith("| A |")]
+    assert [row.split(" | ")[1] for row in rows] == ["nominal", "ood"]
+    assert all("; 1 (exact)×" in row for row in rows)  # the baseline against itself
+    assert headroom_table([r for r in records if r["policy"] == "better"], ["A"], ["nominal"]) == []

@@ -263,10 +263,19 @@ def test_a_run_resumed_on_a_changed_plant_records_no_identity(trained, changed_p
     assert agent_staleness(str(copy)) is not None
 
 
+CHANGED_SINCE_TRAINING = ("HeaveCrane-ScenarioC-v0", "HeaveCrane-SeaState-v0")
+"""Env ids whose scenario changed after the shipped set was trained: issue 28 made C's and
+SeaState's primary metric the RMS payload error, so their agents were trained for another
+objective and are stale until retrained (the scenario file is part of the env identity)."""
+
+
 def test_the_agents_trained_on_today_s_envs_are_current() -> None:
     """The protocol's set (``<algo>_<scenario>_s<seed>``) records the env identity it was
-    trained on; on today's package it is not stale."""
-    current = [name for name in pretrained_agents() if "env_identity" in agent_metadata(name)]
-    assert current, "the package ships agents trained under the protocol"
-    for name in current:
-        assert agent_staleness(name) is None, name
+    trained on; on today's package it is not stale, but for the scenarios changed since
+    (:data:`CHANGED_SINCE_TRAINING`), whose agents are."""
+    recorded = [name for name in pretrained_agents() if "env_identity" in agent_metadata(name)]
+    assert recorded, "the package ships agents trained under the protocol"
+    for name in recorded:
+        changed = agent_metadata(name).get("env_id") in CHANGED_SINCE_TRAINING
+        assert (agent_staleness(name) is not None) == changed, name
+    assert any(agent_staleness(name) is None for name in recorded)
