@@ -102,16 +102,10 @@ FAMILY: dict[str, dict | None] = {
 """Eight controllers per scenario: the built-ins, the reference and weakened variants of the
 paper's controller (``AnalyticController(env, analytic={...})``)."""
 FAMILY_SEEDS = [1000, 1001, 1002, 1003, 1004]
-KNOWN_MISRANKED = {
-    "A": {("analytic", "tracking.kp x0.5"), ("analytic", "lqr.filter_hz 0.5")},
-    "Vessel": {("tracking.kp x0.5", "tracking.kp x2")},
-}
-"""Pairs the return still orders against the primary metric (docs/protocol.md §3): A's residual
-swing counts only from 5 s on, and kp = 1.0 or a 0.5 Hz filter damp the first 5 s faster (less
-q4², payload and tool-point error over the episode) but leave more swing after them, which no
-per-step reward summed over the whole episode can see; on Vessel kp = 4.0 is better on most
-seeds (mean of per-seed RMS) but worse on the two rough seeds, which dominate a sum of
-squares."""
+KNOWN_MISRANKED = {"Vessel": {("tracking.kp x0.5", "tracking.kp x2")}}
+"""The pair the return still orders against the primary metric (docs/protocol.md §3): on
+Vessel kp = 4.0 is better on most seeds (the mean of per-seed RMS payload errors) but worse on
+the two roughest, which dominate the return's sum of squares."""
 
 
 def _family(
@@ -163,11 +157,47 @@ def test_return_ranks_a_family_of_controllers_like_the_primary_metric(scenario: 
     assert _misranked(results) == KNOWN_MISRANKED.get(scenario, set()), results
 
 
+def test_the_stillness_bonus_ranks_the_issue_counterexample_on_a() -> None:
+    """Issue 28's A counterexample: tracking.kp = 1.0 earned more than analytic (913.7 vs
+    897.6) while leaving more residual swing (0.256° vs 0.140°); the stillness bonus, paid from
+    A's residual_from on, ranks it below, and without the bonus it is above again."""
+    results = _family("A", ("analytic", "tracking.kp x0.5"))
+    (r_weak, m_weak), (r_base, m_base) = results["tracking.kp x0.5"], results["analytic"]
+    assert m_weak > 1.1 * m_base and r_weak < r_base, results
+    from heave_gym.controllers import AnalyticController
+    from heave_gym.envs import ENV_IDS
+    from heave_gym.evaluation.rollout import evaluate
+
+    off = {"reward_weights": {"stillness": 0.0}}
+    weak = evaluate(lambda env: AnalyticController(env, analytic={"tracking": {"kp": 1.0}}),
+                    ENV_IDS["A"], off, FAMILY_SEEDS)  # fmt: skip
+    base = evaluate(builtin_factory("analytic"), ENV_IDS["A"], off, FAMILY_SEEDS)
+    assert np.mean([m.episode_return for m in weak]) > np.mean([m.episode_return for m in base])
+
+
+def test_the_stillness_bonus_is_paid_only_in_the_residual_window_of_a_residual_swing() -> None:
+    """Zero before A's residual_from and on a scenario ranked by the payload error; at most its
+    weight per step."""
+    for scenario, paid in (("A", True), ("C", False)):
+        env = HeaveCraneEnv(scenario, model="kinematic")
+        env.reset(seed=0)
+        start = load_scenario(scenario).metrics.residual_from
+        bonus, times = [], []
+        for _ in range(round((start + 1.0) * 50)):
+            _, _, _, _, info = env.step(np.zeros(2))
+            bonus.append(info["reward_terms"]["stillness"])
+            times.append(info["time"])
+        bonus, times = np.array(bonus), np.array(times)
+        assert np.all(bonus[times < start] == 0.0) and np.all(bonus <= 20.0)
+        assert (bonus[times >= start] > 0.0).any() == paid, scenario
+
+
 def test_the_issue_counterexamples_on_c_and_seastate_now_agree() -> None:
     """Issue 28's C and SeaState counterexamples (lqr.accel_max = 0.3 above analytic in return
     while leaving more swing): with the payload error as primary metric (docs/model.md §12) the
     weaker LQR holds the payload closer (it moves the tool point less), so the metric and the
-    return agree; A's (tracking.kp = 1.0) is in KNOWN_MISRANKED."""
+    return agree. A's (tracking.kp = 1.0 above analytic) is ranked by the stillness bonus
+    (test_return_ranks_a_family_of_controllers_like_the_primary_metric)."""
     for scenario in ("C", "SeaState"):
         results = _family(scenario, ("analytic", "lqr.accel_max 0.3"))
         (r_weak, m_weak), (r_base, m_base) = results["lqr.accel_max 0.3"], results["analytic"]

@@ -263,10 +263,16 @@ def test_a_run_resumed_on_a_changed_plant_records_no_identity(trained, changed_p
     assert agent_staleness(str(copy)) is not None
 
 
-CHANGED_SINCE_TRAINING = ("HeaveCrane-ScenarioC-v0", "HeaveCrane-SeaState-v0")
-"""Env ids whose scenario changed after the shipped set was trained: issue 28 made C's and
-SeaState's primary metric the RMS payload error, so their agents were trained for another
-objective and are stale until retrained (the scenario file is part of the env identity)."""
+CHANGED_SINCE_TRAINING = (
+    "HeaveCrane-ScenarioA-v0",
+    "HeaveCrane-ScenarioB-v0",
+    "HeaveCrane-ScenarioC-v0",
+    "HeaveCrane-SeaState-v0",
+)
+"""Env ids whose configuration changed after the shipped set was trained (issue 28): the reward
+gained the ``stillness`` bonus (paid on A; a zero-weight term elsewhere, but the reward weights
+are part of every env's identity), and C's and SeaState's primary metric became the RMS payload
+error (the scenario file is part of the identity). Their agents are stale until retrained."""
 
 
 def test_the_agents_trained_on_today_s_envs_are_current() -> None:
@@ -278,4 +284,3 @@ def test_the_agents_trained_on_today_s_envs_are_current() -> None:
     for name in recorded:
         changed = agent_metadata(name).get("env_id") in CHANGED_SINCE_TRAINING
         assert (agent_staleness(name) is not None) == changed, name
-    assert any(agent_staleness(name) is None for name in recorded)

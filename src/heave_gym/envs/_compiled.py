@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.experimental import structref
 
-from heave_gym.envs.layouts import N_POSE_OBSERVATION, OBS, K, R, T, scaled
+from heave_gym.envs.layouts import N_POSE_OBSERVATION, OBS, REWARD_TERMS, K, R, T, scaled
 from heave_gym.model import sensors
 from heave_gym.model._jit import NO_REFCOUNT
 from heave_gym.model.kinematics import forward
@@ -149,6 +149,11 @@ def step_outcome(
         cost[i] = total
 
 
+STILLNESS_FROM = len(REWARD_TERMS)
+"""Index, after one weight per reward term, of the time (s since the episode start) from which
+the ``stillness`` bonus is paid: the scenario's ``residual_from`` (``CraneTask`` appends it)."""
+
+
 @njit(cache=True, inline="always")
 def post_step_work(n_obs: int) -> int:
     """Floats of :func:`post_step`'s scratch space for observations of ``n_obs`` entries: one
@@ -205,7 +210,8 @@ def post_step(
 
     Columns are those of :mod:`heave_gym.envs.layouts` (``O``, ``T``, ``R``, ``K``).
     ``sensor_vec`` holds one sensor vector per row (a randomised rig may differ), ``weights``
-    and ``scales`` one entry per reward term. ``action`` is this step's clipped action and
+    one entry per reward term and then the stillness bonus's start (:data:`STILLNESS_FROM`),
+    ``scales`` one entry per reward term. ``action`` is this step's clipped action and
     ``previous_action`` the one before (both (N, dim)); the observation carries ``action`` as
     its "previous action" entries. The sensors see the state their latencies ago
     (``sense``, the kernel's ring of past states at the physics step ``dt``, s; the platform's
@@ -336,9 +342,13 @@ def post_step(
         terms[i, R.pendulum_rate] = -w[R.pendulum_rate] * (swing_rate / s[R.pendulum_rate]) ** 2
         terms[i, R.action] = -w[R.action] * a2 / dim
         terms[i, R.action_rate] = -w[R.action_rate] * da2 / dim
+        paid = 1.0 if t >= w[STILLNESS_FROM] else 0.0  # in the scenario's residual window
+        still = paid * w[R.stillness] * math.exp(-((swing / s[R.stillness]) ** 2))
+        terms[i, R.stillness] = still
         raw = 0.0
         for k in range(R.floor):  # the floor term is last: it lifts the sum above
             raw += terms[i, k]
+        raw -= still  # the bonus is not floored: it adds to the floored sum
         terms[i, R.floor] = w[R.floor] * max(0.0, -raw)
         # --- cost terms (one line per row of layouts.COST_TERMS) ---
         costs[i, K.joint_stop] = 1.0 if diag[i, D_STOP] > 0.0 else 0.0

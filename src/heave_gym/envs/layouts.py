@@ -196,9 +196,21 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("pendulum_rate", "−w (q̇4/s)², the true payload rate", 0.1, 2.0, "rad/s"),
     RewardTerm("action", "−w ‖a‖²/n, a the clipped action of dimension n", 0.01),
     RewardTerm("action_rate", "−w ‖a − a_prev‖²/n", 0.05),
-    # Last: it reads the terms above. With w = 1 a step's reward is max(0, their sum), so no
-    # step is worth less than the end of the episode and driving into termination never pays.
-    RewardTerm("floor", "+w max(0, −(sum of the terms above))", 1.0),
+    # issue 28: a bonus for a still payload from the scenario's residual_from on, only where
+    # the primary metric is that residual swing (A): the swing after 5 s, which a reward summed
+    # over the whole episode cannot see (docs/protocol.md §3). ≥ 0, so it never pays to end.
+    RewardTerm(
+        "stillness",
+        "+w exp(−(q4/s)²) from the scenario's residual_from on, where its "
+        "primary metric is a residual swing (else 0)",
+        20.0,
+        0.01,
+        "rad",
+    ),
+    # Last: it reads the terms above but the stillness bonus. With w = 1 a step's reward is
+    # max(0, their sum) plus the bonus, so no step is worth less than the end of the episode and
+    # driving into termination never pays.
+    RewardTerm("floor", "+w max(0, −(sum of the terms above but stillness))", 1.0),
 )
 
 COST_TERMS: tuple[CostTerm, ...] = (

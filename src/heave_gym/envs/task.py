@@ -62,6 +62,9 @@ __all__ = [
 OBSERVATION_BOUND = 5.0  # the observation Box is [-5, 5]; values are clipped into it
 REWARD_NAMES = tuple(term.name for term in REWARD_TERMS)
 COST_NAMES = tuple(term.name for term in COST_TERMS)
+RESIDUAL_SWING_METRICS = ("residual_pendulum_angle_deg", "rms_residual_pendulum_angle_deg")
+"""Primary metrics that count the swing from ``residual_from`` on: a scenario ranked by one
+pays the ``stillness`` reward bonus in that window (issue 28, docs/protocol.md §3)."""
 _TRUTH_SPANS = tuple((field.name, getattr(T, field.name), field.width) for field in TRUTH)
 """(name, first column, width) of each truth field, in the order of ``layouts.TRUTH``."""
 
@@ -267,7 +270,7 @@ class CraneTask:
         if self.batched and n == 1:
             self._action_shapes.add((self.action_dim,))
         self._zero_diag = np.zeros((n, kernel.N_DIAG))
-        self._weights = self.reward_weights.weight_vector()
+        self._weights = self._reward_weight_vector()
         self._scales = self.reward_weights.scale_vector()
         self._reference_vector = reference_vector(self.scenario.reference)
         # the fused step's outcome, overwritten by each advance() (read them before the next)
@@ -286,6 +289,16 @@ class CraneTask:
         # row 0's observation and info values, for single_step (views, so rebuilt with
         # the step arrays: a copy of the task must view its own arrays)
         self._first_row: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _reward_weight_vector(self) -> np.ndarray:
+        """The compiled reward's weights: one per reward term, the ``stillness`` bonus's set to
+        0 unless the scenario's primary metric is a residual swing (:data:`RESIDUAL_SWING_
+        METRICS`), then the time (s) from which the bonus is paid, the scenario's
+        ``metrics.residual_from`` (``_compiled.STILLNESS_FROM``; docs/model.md §13)."""
+        weights = self.reward_weights.weight_vector()
+        if self.scenario.primary_metric not in RESIDUAL_SWING_METRICS:
+            weights[REWARD_NAMES.index("stillness")] = 0.0
+        return np.append(weights, float(self.scenario.metrics.residual_from))
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle and deepcopy without the fused step's structure: it points at this task's
