@@ -50,8 +50,11 @@ __all__ = [
     "shipped_agent",
 ]
 
-BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic")
-"""The zero action, the paper's controller without and with compensation."""
+BUILTIN_POLICIES = ("none", "analytic-nocomp", "analytic", "lqr-kf", "analytic-oracle")
+"""The zero action, the paper's controller without and with compensation, the model-based
+reference (full-state LQR with a Kalman filter, :class:`heave_gym.controllers.LQRKFController`),
+all designed on the nominal (design) rig, and the paper's controller redesigned for each
+episode's true plant (an oracle, :class:`heave_gym.controllers.OracleController`)."""
 BASELINE = "analytic"
 """The policy every evaluation is compared with: the paper's controller with compensation."""
 TRUST_FLAG = "--trust-pickled-agents"
@@ -135,6 +138,22 @@ def builtin_factory(name: str) -> PolicyFactory:
             return AnalyticController(env, compensation=compensation)
 
         return build
+    if name == "lqr-kf":
+
+        def build_reference(env: Any) -> Any:
+            from heave_gym.controllers import LQRKFController
+
+            return LQRKFController(env)
+
+        return build_reference
+    if name == "analytic-oracle":
+
+        def build_oracle(env: Any) -> Any:
+            from heave_gym.controllers import OracleController
+
+            return OracleController(env)
+
+        return build_oracle
     raise UsageError(f"policy {name!r}: expected one of {list(BUILTIN_POLICIES)}")
 
 
