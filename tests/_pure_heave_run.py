@@ -9,6 +9,10 @@ Regenerated once since, when the spools' RK4 step gave way to their exact transi
 (docs/model.md §6), a change of the integration scheme and not of the base motion: against the
 former recording the joints moved by ≤ 8·10⁻⁹ and the spools by ≤ 4·10⁻⁷ of their largest
 magnitude, their rates by ≤ 2.4·10⁻⁴ (RK4's own error on the 40 Hz spool at this 1 kHz rate).
+
+Regenerated again for issue 27, a change of the plant and the drive, not of the base motion:
+the hinge damps the payload's rate relative to the telescope with its reaction on the links
+(docs/model.md §4.2), and the drive reads p_B and feeds back its load pressure (§9.4).
 """
 
 from __future__ import annotations

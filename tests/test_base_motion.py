@@ -164,7 +164,8 @@ def test_kernel_pendulum_row_on_a_moving_base(tier: int) -> None:
         rates(P, x, cmd, base[1], tier, dx, base[0], base[2], base[3], base[4])
         mass_matrix_and_bias(P, q, qd, G + base[1], M, bias, base[0], base[2], base[3], base[4])
         qdd3 = dx[S_QD : S_QD + 3]
-        ref = (-B * qd[3] - M[3, :3] @ qdd3 - bias[3]) / M[3, 3]
+        hinge = qd[3] - (qd[0] - qd[1])  # the hinge damps its own rate (docs/model.md §4.2)
+        ref = (-B * hinge - M[3, :3] @ qdd3 - bias[3]) / M[3, 3]
         worst = max(worst, abs(dx[S_QD + 3] - ref) / max(1.0, abs(ref)))
     assert worst <= 1e-9, f"kernel q4 row departs from the multibody row by {worst:.2e}"
 

@@ -40,7 +40,18 @@ from heave_gym.model.kinematics import (
     jacobian_array,
     tool_point_velocity_batch,
 )
-from heave_gym.model.layout import C_AA, C_DPN, C_QN, P_PS, P_PT, P_SW_LEAKAGE, S_QD, pack_params
+from heave_gym.model.layout import (
+    C_AA,
+    C_AB,
+    C_DPN,
+    C_QN,
+    P_PS,
+    P_PT,
+    P_SW_LEAKAGE,
+    S_QD,
+    cylinder_index,
+    pack_params,
+)
 from heave_gym.params import load_analytic, load_rig, load_servo
 from heave_gym.sim.simulator import PHYSICS_RATE, CraneBatch
 
@@ -288,6 +299,48 @@ def test_servo_pid_terms_and_anti_windup() -> None:
     u = servo_opening(P, gains, 0, 0.85, 0.95, p_a, state, dt)
     assert -1.0 < u < 1.0
     assert state[0] == pytest.approx(before[0] - 0.1 * dt)
+
+
+def test_dynamic_pressure_feedback_is_a_high_passed_load_pressure() -> None:
+    """u = ff − k_pf (p_L − p_low), p_L = p_A − (A_B/A_A) p_B, p_low its backward-Euler
+    low-pass of corner f_c primed at the first call: a load-pressure step Δ after priming
+    takes Δ k_pf / (1 + w) off the opening (w = 2π f_c dt), and that decays by 1/(1 + w) per
+    step, so a held load pressure is not fed back; without p_B (the control-rate valve loop)
+    there is no such term. The filter keeps its state in the row's own N_SERVO_STATE
+    columns: a neighbouring row's are untouched."""
+    k_pf, corner, dt = 4.0e-8, 2.0, 0.001
+    gains = pack_servo(
+        load_servo(
+            {
+                "pid": {"ki": [0.0] * 3},
+                "pressure_feedback": {"gain": [k_pf] * 3, "corner_hz": corner},
+            }
+        )
+    )
+    rows = np.zeros((2, N_SERVO_STATE))
+    state = rows[0]
+    ratio = P[cylinder_index(0, C_AB)] / P[cylinder_index(0, C_AA)]
+    p_a, p_b = 3.0e6, 1.5e6
+    ff = valve_feedforward(P, gains, 0, 0.0, p_a)
+    assert servo_opening(P, gains, 0, 0.0, 0.0, p_a, state, dt, p_b) == pytest.approx(ff)
+    step = 5.0e5
+    w = 2.0 * math.pi * corner * dt
+    expected = step / (1.0 + w)
+    for _ in range(50):
+        ff = valve_feedforward(P, gains, 0, 0.0, p_a + step)
+        u = servo_opening(P, gains, 0, 0.0, 0.0, p_a + step, state, dt, p_b)
+        assert u == pytest.approx(ff - k_pf * expected, rel=1e-9, abs=1e-12)
+        expected /= 1.0 + w
+    # the rod side enters through the area ratio
+    before = state.copy()
+    u = servo_opening(P, gains, 0, 0.0, 0.0, p_a + step, state, dt, p_b + step / ratio)
+    low = before[6] + w / (1.0 + w) * (p_a + step - step - ratio * p_b - before[6])
+    assert u == pytest.approx(ff - k_pf * (p_a - ratio * p_b - low), rel=1e-9, abs=1e-12)
+    assert np.all(rows[1] == 0.0)
+    # without p_B: feed-forward alone
+    assert servo_opening(P, gains, 0, 0.0, 0.0, p_a, np.zeros(N_SERVO_STATE), dt) == (
+        pytest.approx(valve_feedforward(P, gains, 0, 0.0, p_a))
+    )
 
 
 # --- layers 1-2: tracking law -----------------------------------------------------------------
@@ -699,13 +752,19 @@ def least_damped_rig() -> Any:
     return rig
 
 
-def ringing_after_a_velocity_step(rig: Any, pid: dict[str, list[float]]) -> np.ndarray:
+def ringing_after_a_velocity_step(
+    rig: Any, pid: dict[str, list[float]], pressure_feedback: bool = True
+) -> np.ndarray:
     """RMS joint rate (rad/s) 2.5–3 s after a 0.5 s joint-velocity step (0.1, 0.1 rad/s,
     0.03 m/s) is released, over the RMS 0.1–0.6 s after, per joint: the kernel's servo at
-    the production rate on its measured signals, hydraulic tier, nominal pose [1.0, 1.0] m."""
+    the production rate on its measured signals, hydraulic tier, nominal pose [1.0, 1.0] m;
+    servo.yaml's dynamic pressure feedback on or off."""
     q = inverse_kinematics_with_margin(rig, (1.0, 1.0))
     period = 1.0 / PHYSICS_RATE["hydraulic"]  # s: one physics step per sample
-    batch = CraneBatch(rig, control_period=period, servo=load_servo({"pid": pid}))
+    overrides: dict[str, Any] = {"pid": pid}
+    if not pressure_feedback:
+        overrides["pressure_feedback"] = {"gain": [0.0, 0.0, 0.0]}
+    batch = CraneBatch(rig, control_period=period, servo=load_servo(overrides))
     batch.reset_row(0, (*q, 0.0))
     step = np.array([[0.1, 0.1, 0.03]])
 
@@ -727,12 +786,19 @@ def test_servo_pid_settles_the_oil_springs(corner: bool) -> None:
     late/early 0.012 and 0.025 nominal, 0.012 and 0.012 at the corner, at 600 Hz; 0.009, 0.026
     and 0.012, 0.012 at 1 kHz). A proportional term
     with K_i = 20 1/m rings on and grows: K_p = 3 s/m at the nominal rig (1.8), K_p = 1 s/m at
-    the corner (2.4); docs/model.md §11.1 gives the scenario figures that keep K_p at 0."""
+    the corner (2.4) without the dynamic pressure feedback (issue 27); with it the corner's
+    K_p = 1 s/m settles (measured 0.15, 0.15: the feedback damps the boom's oil spring, which
+    also damps the knuckle it couples to), the nominal K_p = 3 s/m still grows; docs/model.md
+    §11.1 gives the scenario figures that keep K_p at 0."""
     rig = least_damped_rig() if corner else RIG
     ratio = ringing_after_a_velocity_step(rig, SERVO.pid.model_dump())
     assert np.all(ratio[:2] < 0.1), ratio
     kp = 1.0 if corner else 3.0
-    with_p = ringing_after_a_velocity_step(
-        rig, {"kp": [kp, kp, kp], "ki": [20.0, 20.0, 20.0], "kd": [0.0, 0.0, 0.0]}
-    )
-    assert np.all(with_p[:2] > 1.0), with_p
+    pid = {"kp": [kp, kp, kp], "ki": [20.0, 20.0, 20.0], "kd": [0.0, 0.0, 0.0]}
+    without = ringing_after_a_velocity_step(rig, pid, pressure_feedback=False)
+    assert np.all(without[:2] > 1.0), without
+    with_p = ringing_after_a_velocity_step(rig, pid)
+    if corner:
+        assert np.all(with_p[:2] < 0.5), with_p
+    else:
+        assert np.all(with_p[:2] > 1.0), with_p

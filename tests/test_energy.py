@@ -315,13 +315,18 @@ def test_production_rate_integrator_only_removes_energy() -> None:
 
 
 def dissipated_power(p: np.ndarray, states: np.ndarray) -> np.ndarray:
-    """Seal friction + hinge damping b q̇4² + seal leakage β Q_L (e^{p_A/β} − e^{p_B/β}) (W).
+    """Seal friction + hinge damping b ω² + seal leakage β Q_L (e^{p_A/β} − e^{p_B/β}) (W).
+
+    The hinge's torque −b ω acts on its own rate ω = q̇4 − (q̇1 − q̇2), the payload relative to
+    the telescope, with the reaction on the links (docs/model.md §4.2), so it dissipates
+    torque × relative rate, b ω².
 
     Seal friction dissipates its power F_f ẋ less the rate of the bristles' elastic energy,
     F_f ẋ − σ0 z ż (docs/model.md §3.5; for the tanh law z = 0).
     """
     beta = p[P_BETA]
-    power = p[P_BC] * states[:, S_QD + 3] ** 2
+    hinge = states[:, S_QD + 3] - (states[:, S_QD] - states[:, S_QD + 1])
+    power = p[P_BC] * hinge**2
     lugre = p[P_FRIC_MODEL] == FRICTION_LUGRE
     for j in range(3):
         sigma0 = p[lugre_index(j, L_SIGMA0)]

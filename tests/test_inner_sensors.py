@@ -125,7 +125,7 @@ def test_inner_position_reading_is_quantised_at_the_configured_resolution() -> N
     assert res_t == rig.sensors.linear_transducer_resolution > 0.0
     rng = np.random.default_rng(3)
     sense = np.zeros(sensors.N_SENSE)
-    out = np.empty(9)
+    out = np.empty(12)
     for _ in range(200):
         x = np.zeros(N_STATE)
         x[S_Q : S_Q + 3] = rng.uniform((0.2, 0.2, 0.05), (1.4, 1.8, 0.45))
@@ -163,7 +163,7 @@ def test_filtered_rate_of_a_ramp_follows_the_first_order_closed_form(lag: int) -
     x[S_Q : S_Q + 3] = (0.7, 1.1, 0.2)
     sense = np.zeros(sensors.N_SENSE)
     sensors.sense_reset(p, sense, x)  # at rest before the ramp starts
-    out = np.empty(9)
+    out = np.empty(12)
     for k in range(1, 120):
         y = x.copy()
         y[S_Q : S_Q + 3] += rates * k * DT

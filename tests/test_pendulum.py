@@ -18,6 +18,7 @@ from scipy.optimize import curve_fit
 from heave_gym.model.kinematics import jacobian, jdot_qdot
 from heave_gym.model.layout import (
     N_STATE,
+    P_BC,
     S_PA,
     S_PB,
     S_QD,
@@ -44,15 +45,22 @@ Q4_0 = 0.02  # rad, initial swing angle of the free-swing tests
 SWING_TIME = 20.0  # s
 
 
+def hinge_rate(qd: np.ndarray) -> float:
+    """The hinge's rate (rad/s): the payload's q̇4 relative to the telescope it hangs from,
+    whose angle is q1 − q2 (docs/model.md §4.2)."""
+    return qd[3] - (qd[0] - qd[1])
+
+
 def eq24(q: np.ndarray, qd: np.ndarray, qdd3: np.ndarray, zdd: float) -> float:
     """q̈4 from eq. 24 for joints q (4), rates qd (4), prescribed crane accelerations qdd3 (3)
-    and heave acceleration zdd (m/s²)."""
+    and heave acceleration zdd (m/s²), with the hinge damping on the hinge's own rate (the
+    paper's eq. 21 damps q̇4; docs/model.md §4.2)."""
     j = np.array(jacobian(q[0], q[1], q[2], L1, L2)).reshape(2, 3)
     jdqd = np.array(jdot_qdot(q[0], q[1], q[2], qd[0], qd[1], qd[2], L1, L2))
     a1, a2_local = j @ qdd3 + jdqd
     a2 = a2_local + zdd  # eq. 26
     s4, c4 = math.sin(q[3]), math.cos(q[3])
-    return -(B * qd[3] + MC * G * LC * s4 + MC * a2 * LC * s4 + MC * a1 * LC * c4) / JP
+    return -(B * hinge_rate(qd) + MC * G * LC * s4 + MC * a2 * LC * s4 + MC * a1 * LC * c4) / JP
 
 
 def random_motion(n: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -75,14 +83,14 @@ def test_hinge_inertia_and_natural_frequency_from_rig_params() -> None:
 
 
 def test_multibody_pendulum_row_with_prescribed_joints_is_eq_24() -> None:
-    """Solving the q4 row of M q̈ + bias = τ (τ4 = −b q̇4, g_eff = g + z̈) for q̈4 with q̈1..3
-    prescribed reproduces eq. 24 to 1e-9 (relative, or absolute below 1 rad/s²)."""
+    """Solving the q4 row of M q̈ + bias = τ (τ4 = −b (q̇4 − q̇1 + q̇2), g_eff = g + z̈) for q̈4
+    with q̈1..3 prescribed reproduces eq. 24 to 1e-9 (relative, or absolute below 1 rad/s²)."""
     M = np.empty((4, 4))
     bias = np.empty(4)
     worst = 0.0
     for q, qd, qdd3, zdd in zip(*random_motion(500, seed=20), strict=True):
         mass_matrix_and_bias(P, q, qd, G + zdd, M, bias)
-        tau4 = -B * qd[3]
+        tau4 = -B * hinge_rate(qd)
         qdd4 = (tau4 - M[3, :3] @ qdd3 - bias[3]) / M[3, 3]
         ref = eq24(q, qd, qdd3, zdd)
         worst = max(worst, abs(qdd4 - ref) / max(1.0, abs(ref)))
@@ -114,6 +122,37 @@ def test_kernel_pendulum_acceleration_is_eq_24(tier: int) -> None:
         ref = eq24(x[0:4], x[S_QD : S_QD + 4], dx[S_QD : S_QD + 3], float(zdd))
         worst = max(worst, abs(dx[S_QD + 3] - ref) / max(1.0, abs(ref)))
     assert worst <= 1e-9, f"max kernel eq. 24 error {worst:.3e}"
+
+
+def test_hinge_damps_its_own_rate_and_loads_the_links_with_the_reaction() -> None:
+    """The hinge's damping torque −b (q̇4 − q̇1 + q̇2) acts on the payload and, reversed, on the
+    telescope (angle q1 − q2): the generalized forces it adds to the full model are
+    (b ω, −b ω, 0, −b ω) for ω = q̇4 − q̇1 + q̇2, so it dissipates b ω² (W) and a payload
+    turning with the link it hangs from (ω = 0) is not damped at all."""
+    undamped = P.copy()
+    undamped[P_BC] = 0.0
+    M = np.empty((4, 4))
+    bias = np.empty(4)
+    with_b = np.empty(N_STATE)
+    without = np.empty(N_STATE)
+    worst = 0.0
+    for x, cmd, zdd in zip(*random_full_states(100, seed=22), strict=True):
+        rates(P, x, cmd, float(zdd), TIER_HYDRAULIC, with_b)
+        rates(undamped, x, cmd, float(zdd), TIER_HYDRAULIC, without)
+        mass_matrix_and_bias(P, x[0:4], x[S_QD : S_QD + 4], G + zdd, M, bias)
+        added = M @ (with_b[S_QD : S_QD + 4] - without[S_QD : S_QD + 4])
+        omega = hinge_rate(x[S_QD : S_QD + 4])
+        expected = B * omega * np.array([1.0, -1.0, 0.0, -1.0])
+        worst = max(worst, float(np.max(np.abs(added - expected))) / max(1.0, abs(B * omega)))
+        power = float(added @ x[S_QD : S_QD + 4])
+        assert power == pytest.approx(-B * omega**2, rel=1e-6, abs=1e-9)
+    assert worst <= 1e-7, f"max hinge generalized-force error {worst:.3e}"
+    # co-rotating: the same rate on the payload as on the telescope leaves no hinge torque
+    x = random_full_states(1, seed=23)[0][0]
+    x[S_QD + 3] = x[S_QD] - x[S_QD + 1]
+    rates(P, x, np.zeros(3), 0.0, TIER_HYDRAULIC, with_b)
+    rates(undamped, x, np.zeros(3), 0.0, TIER_HYDRAULIC, without)
+    np.testing.assert_array_equal(with_b[S_QD : S_QD + 4], without[S_QD : S_QD + 4])
 
 
 def _decaying_cosine(

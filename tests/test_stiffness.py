@@ -27,12 +27,15 @@ from heave_gym.model.layout import (
     P_PRELIEF,
     P_PT,
     P_QLO,
+    S_PA,
     S_QD,
+    S_VHELD,
     cylinder_index,
     pack_params,
 )
 from heave_gym.params import load_rig
-from heave_gym.sim import stiffness
+from heave_gym.sim import kernel, stiffness
+from heave_gym.sim.identification import holding_spools
 from heave_gym.sim.simulator import (
     JOINT_RATE_FACTOR,
     PHYSICS_RATE,
@@ -81,24 +84,105 @@ def test_rk4_limits_on_the_axes() -> None:
 
 # --- rejected at construction ---------------------------------------------------------------
 def test_light_telescope_is_rejected_with_its_mode() -> None:
-    """Issue 10: a 0.05 kg telescope diverged without a NaN; now it never runs."""
+    """Issue 10: a 0.05 kg telescope diverged without a NaN; now it never runs. Until issue
+    27 its fastest mode was the seal damping on the light beam (real); the kernel now advances
+    that part exactly (split seal damping), and what rejects the rig is its oil spring and
+    bristle spring on the light beam, an oscillatory mode."""
     message = rejected(
         {"links": {"telescope": {"mass": 0.05}}},
-        "friction of the telescope cylinder",
+        "of the telescope cylinder",
         "links.telescope.mass = 0.05 (nominal 3)",
         "raise physics_rate above",
     )
-    assert "against the RK4 limit 2.785" in message  # an overdamped, real mode
+    assert "(real, " not in message.split("\n")[1]
+
+
+HIGH_FRICTION = {
+    "cylinders": {
+        name: {"coulomb_friction": 400.0, "viscous_friction": 8000.0} for name in ALL_CYLINDERS
+    }
+}  # the friction envelope's high end (×4, docs/model.md §10.4)
 
 
 @pytest.mark.parametrize("cylinders", [("telescope",), ALL_CYLINDERS])
-def test_large_viscous_friction_is_rejected_with_its_mode(cylinders: tuple[str, ...]) -> None:
-    """Issue 10: 10⁴ N s/m of viscous friction ended in a NonFiniteStateError with no cause."""
-    rejected(
-        {"cylinders": {name: {"viscous_friction": 1e4} for name in cylinders}},
-        "friction of the telescope cylinder",
-        "lower cylinders.telescope.viscous_friction",
-    )
+def test_large_viscous_friction_is_split_off_and_accepted(cylinders: tuple[str, ...]) -> None:
+    """Issue 10: 10⁴ N s/m of viscous friction ended in a NonFiniteStateError with no cause;
+    issue 13 refused it (h·|λ| 5.1 at 600 Hz for ×4). Since issue 27 the kernel advances the
+    telescope's linear seal damping beyond SPLIT_DAMPING_RATE by its exact flow: the rig
+    builds at the production rate, and what RK4 still carries is inside its limit."""
+    _screen_cached.cache_clear()
+    rig = load_rig({"cylinders": {name: {"viscous_friction": 1e4} for name in cylinders}})
+    p = pack_params(rig)
+    h = 1.0 / PHYSICS_RATE["hydraulic"]
+    assert kernel.split_seal_damping(p, h) > 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        CraneBatch(rig)
+    # what RK4 carries at this step is inside its limit; the whole model's mode is not
+    tier = TIERS["hydraulic"]
+    x = screen_states(p, tier)["at rest mid-range"]
+    assert not stiffness.fastest_modes(p, x, tier, h)[0].unstable
+    whole = np.linalg.eigvals(stiffness.rk4_jacobian(p, x, tier))
+    assert h * np.max(np.abs(whole)) > stiffness.RK4_REAL_LIMIT
+
+
+def test_nominal_rig_is_not_split_at_the_production_rate() -> None:
+    """The split changes nothing for the nominal rig at 500 Hz or faster (h c / (m_3 + m_C) =
+    1.0 at 600 Hz against SPLIT_DAMPING_RATE 1.5), nor for any corner of the default
+    randomisation at 600 Hz, so their trajectories are those of the plain RK4."""
+    p = pack_params(load_rig())
+    for rate in (500.0, PHYSICS_RATE["hydraulic"], 1000.0):
+        assert kernel.split_seal_damping(p, 1.0 / rate) == 0.0
+    assert kernel.split_seal_damping(p, 1.0 / 300.0) > 0.0
+    heaviest_seals = load_rig(
+        {
+            "pendulum": {"mass": 1.5},
+            "cylinders": {"telescope": {"viscous_friction": 3000.0, "coulomb_friction": 150.0}},
+        }
+    )  # the randomisation's friction x1.5 with its lightest payload
+    h = 1.0 / PHYSICS_RATE["hydraulic"]
+    assert kernel.split_seal_damping(pack_params(heaviest_seals), h) == 0.0
+
+
+def _valve_run(rig: Any, rate: float) -> np.ndarray:
+    """Joint and pressure histories (steps, 9) of 1.5 s of valve pulses from POSE at ``rate``."""
+    batch = CraneBatch(rig, physics_rate=rate)
+    batch.reset_row(0, POSE)
+    batch.state[0] = holding_spools(batch.plant[0], POSE)
+    hold = batch.state[0, S_VHELD : S_VHELD + 3].copy()
+    out = []
+    for k in range(75):
+        phase = (k // 15) % 2
+        command = hold + (0.04 if phase else -0.04) * np.array([1.0, -1.0, 1.0])
+        batch.step(command[None, :], "valve")
+        out.append(
+            np.concatenate(
+                [
+                    batch.state[0, 0:3],
+                    batch.state[0, S_QD : S_QD + 3],
+                    batch.state[0, S_PA : S_PA + 3] * 1e-6,
+                ]
+            )
+        )
+    return np.array(out)
+
+
+def test_split_damping_reproduces_the_fine_step_solution() -> None:
+    """The friction envelope's high end (×4, stick-slip on the telescope) at 600 Hz with the
+    split seal damping against plain RK4 at 6 kHz (unsplit there), over 1.5 s of valve pulses:
+    joints and pressures agree to 2.5 % of their range; and the split converges at second order
+    (Strang splitting): at 1200 Hz every column's largest error is at most a third of 600 Hz's
+    (measured: the telescope's rate, whose stick-slip spikes are the least accurate column,
+    38 % and 10 % of its 10 mm/s range)."""
+    rig = load_rig(HIGH_FRICTION)
+    assert kernel.split_seal_damping(pack_params(rig), 1.0 / 6000.0) == 0.0
+    fine = _valve_run(rig, 6000.0)
+    scale = np.ptp(fine, axis=0) + 1e-9
+    coarse = np.max(np.abs(_valve_run(rig, PHYSICS_RATE["hydraulic"]) - fine) / scale, axis=0)
+    finer = np.max(np.abs(_valve_run(rig, 1200.0) - fine) / scale, axis=0)
+    joints_and_pressures = np.r_[0:3, 6:9]
+    assert np.all(coarse[joints_and_pressures] < 0.025), coarse
+    assert np.all(finer <= coarse / 3.0 + 1e-4), (coarse, finer)
 
 
 def test_stiff_oil_is_rejected_and_named() -> None:
@@ -163,14 +247,14 @@ def test_nominal_rig_warns_at_500_hz_only() -> None:
 
 
 def test_the_env_refuses_an_unstable_rig_at_construction() -> None:
-    with pytest.raises(StiffnessError, match="friction of the telescope cylinder"):
+    with pytest.raises(StiffnessError, match="of the telescope cylinder"):
         gym.make("HeaveCrane-ScenarioA-v0", params={"links": {"telescope": {"mass": 0.05}}})
 
 
 def test_a_redrawn_plant_is_screened_at_reset() -> None:
     """Domain randomisation writes the plant row before the reset: the reset screens it."""
     batch = CraneBatch(load_rig())
-    batch.plant[0] = pack_params(load_rig({"cylinders": {"telescope": {"viscous_friction": 1e4}}}))
+    batch.plant[0] = pack_params(load_rig({"hydraulics": {"bulk_modulus": 1e13}}))
     with pytest.raises(StiffnessError, match="at rest at the initial joint positions"):
         batch.reset_row(0, POSE)
 
@@ -334,10 +418,8 @@ def test_a_diverging_rig_stops_with_the_screen_as_its_cause() -> None:
         for _ in range(10):
             batch.step(np.array([[0.5, -0.5, 0.5]]))
     message = str(info.value)
-    assert (
-        "likely cause: the integration is unstable, bristle/friction of the telescope cylinder"
-        in message
-    )
+    assert "likely cause: the integration is unstable, " in message
+    assert "of the telescope" in message.split("likely cause")[1]
 
 
 def test_non_finite_state_names_its_cause() -> None:

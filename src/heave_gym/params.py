@@ -457,17 +457,27 @@ class PIDGains(_Frozen):
     kd: tuple[NonNegative, NonNegative, NonNegative]
 
 
+class PressureFeedback(_Frozen):
+    """Dynamic pressure feedback of the kernel's servo (docs/model.md §9.4): per-cylinder gains
+    k_pf (spool fraction per Pa of high-passed load pressure, 1/Pa) and the high-pass corner
+    (Hz). Zero gains switch it off."""
+
+    gain: tuple[NonNegative, NonNegative, NonNegative] = (0.0, 0.0, 0.0)
+    corner_hz: Positive = 1.0
+
+
 class ServoParams(_Frozen):
     """Inner control layers run inside the kernel (``configs/controllers/servo.yaml``).
 
     Joint velocity limits (rad/s, rad/s, m/s), null-space gain k_h (1/s), smallest pressure drop
-    the feed-forward divides by (Pa), and the velocity PID.
+    the feed-forward divides by (Pa), the velocity PID and the dynamic pressure feedback.
     """
 
     joint_velocity_limits: tuple[Positive, Positive, Positive]
     nullspace_gain: NonNegative
     min_pressure_drop: Positive
     pid: PIDGains
+    pressure_feedback: PressureFeedback = PressureFeedback()
 
 
 class TrackingGains(_Frozen):

@@ -15,7 +15,8 @@ horizontal velocity command: ẋ_cmd,1 += ∫ i_ss dt (eq. 32).
 
 Two additions beyond the paper, each set in ``analytic.yaml`` and switched off by ``null``:
 a first-order low-pass (``lqr.filter_hz``) on the measured angle and rate, without which the
-LQR closes a ~12 Hz loop through the hinge coupling and the crane's oil-spring mode, and a leak
+LQR closes a loop through the hinge coupling and the crane's oil-spring modes (the boom's
+≈ 7 Hz, docs/model.md §3.2), and a leak
 (``lqr.washout_time``, v̇ = i_ss − v/τ) of the integral, which otherwise holds any offset v/K_p
 and integrates the IMU's angle bias.
 """

@@ -11,7 +11,12 @@ there is one implementation of each layer (docs/model.md §9, layers 3–4).
   everywhere; the plain gradient does not under the W-weighted projector.
 * :func:`valve_feedforward`: eq. 19 with Δp by eq. 18 from the measured pressures.
 * :func:`servo_opening`: feed-forward plus a PID on the cylinder-velocity error, saturated to
-  |u| ≤ 1 with conditional-integration anti-windup.
+  |u| ≤ 1 with conditional-integration anti-windup, and at the physics rate a dynamic pressure
+  feedback: the high-passed load pressure p_L = p_A − (A_B/A_A) p_B of the chamber pressure
+  transmitters subtracted from the opening (docs/model.md §9.4). The feed-forward's pressure
+  compensation cancels the valve's flow-pressure coefficient K_c, the damping a valve gives
+  the oil-spring mode; this term restores it as an equivalent K_c = K_q k_pf above its corner,
+  so the mode's damping no longer rests on the seal friction alone.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from heave_gym.model._jit import FASTMATH, NO_REFCOUNT
 from heave_gym.model.kinematics import jacobian_trig
 from heave_gym.model.layout import (
     C_AA,
+    C_AB,
     C_DPN,
     C_QN,
     CYL_STRIDE,
@@ -44,6 +50,8 @@ __all__ = [
     "G_KI",
     "G_KP",
     "G_MIN_DP",
+    "G_PF",
+    "G_PF_HZ",
     "G_VLIM",
     "N_GAINS",
     "N_SERVO_STATE",
@@ -62,11 +70,16 @@ G_MIN_DP = 4
 G_KP = 5  # 3
 G_KI = 8  # 3
 G_KD = 11  # 3
-N_GAINS = 14
-# per-rig servo state: integral of the velocity error (3, m) and the previous error (3, m/s)
+G_PF = 14  # 3: dynamic pressure feedback gains k_pf (1/Pa)
+G_PF_HZ = 17  # its high-pass corner (Hz)
+N_GAINS = 18
+# per-rig servo state: integral of the velocity error (3, m), the previous error (3, m/s), the
+# low-passed load pressure the high-pass subtracts (3, Pa) and 1 once that filter is primed (3)
 SV_INT = 0
 SV_PREV = 3
-N_SERVO_STATE = 6
+SV_PLOW = 6
+SV_PRIMED = 9
+N_SERVO_STATE = 12
 
 
 def pack_servo(servo: ServoParams) -> np.ndarray:
@@ -78,6 +91,8 @@ def pack_servo(servo: ServoParams) -> np.ndarray:
     g[G_KP : G_KP + 3] = servo.pid.kp
     g[G_KI : G_KI + 3] = servo.pid.ki
     g[G_KD : G_KD + 3] = servo.pid.kd
+    g[G_PF : G_PF + 3] = servo.pressure_feedback.gain
+    g[G_PF_HZ] = servo.pressure_feedback.corner_hz
     return g
 
 
@@ -207,12 +222,18 @@ def servo_opening(
     p_a: float,
     servo_state: np.ndarray,
     dt: float,
+    p_b: float = math.nan,
 ) -> float:
-    """Saturated spool command in [−1, 1]: feed-forward + PID on the velocity error (m/s).
+    """Saturated spool command in [−1, 1]: feed-forward + PID on the velocity error (m/s),
+    less the dynamic pressure feedback k_pf · HP(p_L) when the rod-side pressure ``p_b`` (Pa)
+    is given (the kernel's physics-rate loop; NaN, the default, leaves it out).
 
     Advances the PID state in ``servo_state`` (integral, previous error) by ``dt`` (s). The
     integral is frozen while the command is saturated in the direction of the error
-    (conditional integration), so it cannot wind up.
+    (conditional integration), so it cannot wind up. HP is a first-order high-pass of corner
+    ``G_PF_HZ`` (p_L less its low-passed value, backward Euler, primed at the first call
+    after a reset), so the static load pressure, which the feed-forward and integral serve,
+    is not fed back.
     """
     err = v_ref - v_meas
     integral = servo_state[SV_INT + joint]
@@ -220,6 +241,18 @@ def servo_opening(
     u_ff = valve_feedforward(p, gains, joint, v_ref, p_a)
     u = u_ff + gains[G_KP + joint] * err + gains[G_KI + joint] * integral
     u += gains[G_KD + joint] * deriv
+    k_pf = gains[G_PF + joint]
+    if k_pf != 0.0 and not math.isnan(p_b):
+        base = P_CYL + joint * CYL_STRIDE
+        load = p_a - p[base + C_AB] / p[base + C_AA] * p_b
+        if servo_state[SV_PRIMED + joint] == 0.0:
+            servo_state[SV_PLOW + joint] = load
+            servo_state[SV_PRIMED + joint] = 1.0
+        low = servo_state[SV_PLOW + joint]
+        w = 2.0 * math.pi * gains[G_PF_HZ] * dt
+        low += w / (1.0 + w) * (load - low)  # backward Euler of the low-pass
+        servo_state[SV_PLOW + joint] = low
+        u -= k_pf * (load - low)
     saturated = (u >= 1.0 and err > 0.0) or (u <= -1.0 and err < 0.0)
     if not saturated:
         servo_state[SV_INT + joint] = integral + err * dt

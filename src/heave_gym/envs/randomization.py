@@ -22,9 +22,12 @@ from heave_gym.params import RigParams, format_validation_error
 
 __all__ = [
     "DEFAULT_RANDOMIZATION",
+    "FRICTION_ENVELOPE",
     "ParameterRange",
     "Randomization",
     "RandomizationRanges",
+    "envelope_corners",
+    "envelope_overrides",
 ]
 
 DEFAULT_RANDOMIZATION: dict[str, Any] = {
@@ -74,6 +77,59 @@ The seal stiction (docs/model.md §3.5): the breakaway ratio F_S/F_C (absolute, 
 Stribeck velocity (× 0.5–2), one draw each for all cylinders: assumed spreads around the
 assumed nominal values, since no published spread for hydraulic-cylinder seals was found
 (docs/model.md §10.2)."""
+
+
+FRICTION_ENVELOPE: dict[str, tuple[float, float]] = {
+    # per cylinder (the same value on all three), SI units; reasons in docs/model.md §10.4
+    "coulomb_friction": (25.0, 200.0),  # N: F_C x0.25-x2
+    "breakaway_ratio": (1.1, 2.5),  # -: F_S / F_C
+    "stribeck_velocity": (0.001, 0.02),  # m/s: v_s x0.2-x4
+    "viscous_friction": (500.0, 4000.0),  # N s/m: F_v x0.25-x2
+    "bristle_stiffness": (5.0e5, 3.0e6),  # N/m: sigma0, presliding F_S/sigma0 0.3-0.05 mm
+    "bristle_damping": (300.0, 3000.0),  # N s/m: sigma1
+    "null_region.leakage_flow": (8.3333e-7, 5.0e-6),  # m^3/s at 100 bar: 0.05-0.3 L/min
+    "null_region.hysteresis": (0.0005, 0.005),  # fraction of the command: 0.05-0.5 %
+    "null_region.threshold": (0.0001, 0.002),  # fraction of the command: 0.01-0.2 %
+}
+"""The plausible envelope of every assumed friction and valve-null value (docs/model.md
+§10.4): (low, high) for each cylinder field, one value on all three cylinders. The drive is
+held stable across it (tests/test_friction_envelope.py): the ``analytic`` baseline at each
+end, one at a time, and at all-low and all-high, stays within 2x of its nominal metric."""
+
+
+def envelope_overrides(values: Mapping[str, float]) -> dict[str, Any]:
+    """Rig overrides setting each :data:`FRICTION_ENVELOPE` field of ``values`` (field: value,
+    SI units) on every cylinder; e.g. ``{"coulomb_friction": 25.0}``."""
+    cylinder: dict[str, Any] = {}
+    for field, value in values.items():
+        if field not in FRICTION_ENVELOPE:
+            raise ValueError(
+                f"envelope field {field!r}: expected one of {sorted(FRICTION_ENVELOPE)}"
+            )
+        head, _, tail = field.partition(".")
+        if tail:
+            cylinder.setdefault(head, {})[tail] = float(value)
+        else:
+            cylinder[head] = float(value)
+    names = ("boom", "knuckle", "telescope")
+    return {"cylinders": {name: copy.deepcopy(cylinder) for name in names}}
+
+
+def envelope_corners() -> dict[str, dict[str, float]]:
+    """The envelope's corners by name: ``<field>-low`` and ``<field>-high`` (that field at its
+    end, the rest nominal), ``all-low``, ``all-high``, and ``friction-x0.25`` (F_C and F_v
+    both at their low end, issue 27's limit cycle), each as ``{field: value}``."""
+    corners: dict[str, dict[str, float]] = {}
+    for field, (low, high) in FRICTION_ENVELOPE.items():
+        corners[f"{field}-low"] = {field: low}
+        corners[f"{field}-high"] = {field: high}
+    corners["all-low"] = {field: low for field, (low, _) in FRICTION_ENVELOPE.items()}
+    corners["all-high"] = {field: high for field, (_, high) in FRICTION_ENVELOPE.items()}
+    corners["friction-x0.25"] = {
+        "coulomb_friction": FRICTION_ENVELOPE["coulomb_friction"][0],
+        "viscous_friction": FRICTION_ENVELOPE["viscous_friction"][0],
+    }
+    return corners
 
 
 class ParameterRange(BaseModel):

@@ -38,7 +38,8 @@ each with its own round key) of the block ``counter << 18 | stream << 16 | chann
 53-bit uniforms and Box–Muller normals. :func:`uniform01` and :func:`standard_normal` are public
 for reuse (e.g. process noise). The sensors use normal channels ``0 .. 15`` (channel = the
 measurement column) for columns 0–15, ``POSE_CHANNEL`` (20) onwards for the MRU's surge and
-pitch; the drive takes ``INNER_CHANNEL`` (16) to 19; other users should take channels ``>= 24``
+pitch; the drive takes ``INNER_CHANNEL`` (16) to 19 and ``DRIVE_PB_CHANNEL`` (24, 25); other
+users should take channels ``>= 26``
 or a different key.
 Limits: ``0 <= channel < 2**16`` and ``0 <= counter < 2**46`` (higher bits are discarded).
 """
@@ -71,6 +72,7 @@ from heave_gym.params import SensorParams
 
 __all__ = [
     "COLUMNS",
+    "DRIVE_PB_CHANNEL",
     "INNER_CHANNEL",
     "MAX_CHANNEL",
     "MAX_COUNTER",
@@ -134,6 +136,8 @@ N_MEAS = 20
 # channels 20..23 (POSE_CHANNEL).
 INNER_CHANNEL = 16  # normal channels INNER_CHANNEL .. + 3 hold the drive's pressure noise
 POSE_CHANNEL = 20
+DRIVE_PB_CHANNEL = 24  # the drive's rod-side pressure noise: p_B of the boom on channel 19 (the
+# spare of INNER_CHANNEL's second pair), of the knuckle and telescope on 24 and 25
 
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("q1", "rad"),
@@ -724,7 +728,7 @@ def inner_measure(
     out: np.ndarray,
 ) -> None:
     """What the drive reads at this sub-step (call after :func:`sense_push`), into ``out``
-    (9): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa).
+    (12): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa), p_B (3, Pa).
 
     Joints: delayed by ``encoder_latency`` and quantised (encoders for q1, q2, the linear
     transducer for q3). Rates: the difference quotient over ``dt`` (s) of the quantised joints
@@ -749,6 +753,7 @@ def inner_measure(
         sense[SN_PREV_Q + j] = q
     for j in range(3):
         out[6 + j] = _ring_read(sense, kp, fp, RC_PA + j)
+        out[9 + j] = _ring_read(sense, kp, fp, RC_PB + j)
     std = p[P_NOISE_PRESSURE]
     if noise_on and std > 0.0:
         k1 = np.uint64(key)
@@ -756,12 +761,16 @@ def inner_measure(
         ctr = np.uint64(counter)
         pair = np.uint64(INNER_CHANNEL // 2)
         z0, z1 = _normal_pair(k1, k2, k3, ctr, pair)
-        z2, _ = _normal_pair(k1, k2, k3, ctr, pair + np.uint64(1))
+        z2, z3 = _normal_pair(k1, k2, k3, ctr, pair + np.uint64(1))
+        z4, z5 = _normal_pair(k1, k2, k3, ctr, np.uint64(DRIVE_PB_CHANNEL // 2))
         out[6] += std * z0
         out[7] += std * z1
         out[8] += std * z2
+        out[9] += std * z3
+        out[10] += std * z4
+        out[11] += std * z5
     res_p = p[P_RES_PRESSURE]
-    for j in range(3):
+    for j in range(6):
         out[6 + j] = _quantise(out[6 + j], res_p)
 
 

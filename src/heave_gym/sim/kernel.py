@@ -59,13 +59,18 @@ from heave_gym.model.hydraulics import (
 )
 from heave_gym.model.kinematics import jacobian_trig, jdot_qdot_trig
 from heave_gym.model.layout import (
+    C_FV,
+    CYL_STRIDE,
     FRICTION_LUGRE,
+    L_SIGMA1,
+    LUGRE_STRIDE,
     N_INTEGRATED,
     N_STATE,
     P_BC,
     P_COM1,
     P_COM2,
     P_COM3TIP,
+    P_CYL,
     P_FRIC_MODEL,
     P_G,
     P_JC,
@@ -73,6 +78,7 @@ from heave_gym.model.layout import (
     P_L1,
     P_L2,
     P_LC,
+    P_LUGRE,
     P_M1,
     P_M2,
     P_M3,
@@ -83,6 +89,7 @@ from heave_gym.model.layout import (
     P_QHI,
     P_QLO,
     P_SW_DAMPING,
+    P_SW_FRICTION,
     P_SW_SENSING,
     P_VEL_CUTOFF,
     P_WV,
@@ -148,6 +155,7 @@ __all__ = [
     "gravity_load",
     "joint_rates_exceed",
     "rates",
+    "split_seal_damping",
 ]
 
 
@@ -255,9 +263,12 @@ def _hydraulic_rates(
     relax: np.ndarray,
     first_stage: bool,
     trig: np.ndarray,
+    split_c: float,
 ) -> float:
     """Fill ``dx`` with the full model's state rates; return the supply power (W). ``trig``
-    holds the state's :func:`_angles`.
+    holds the state's :func:`_angles`. ``split_c`` (N s/m) is the part of the telescope's
+    linear seal damping left out of the rates, which the kernel advances exactly instead
+    (:func:`split_seal_damping`; 0 leaves the rates whole).
 
     ``base`` is the base motion (``N_BASE`` entries, :mod:`heave_gym.model.multibody`:
     ẍ_O, z̈_O, θ, θ̇, θ̈; docs/model.md §4.4).
@@ -323,6 +334,8 @@ def _hydraulic_rates(
                 dx[S_Z + j] = bristle_rate(p, j, z, vel)
             else:
                 dx[S_Z + j] = 0.0  # the tanh law has no bristles
+        if j == 2:
+            force += split_c * vel  # that part of the friction is the exact step's
         stop = joint_stop_force(p, j, x[j], x[S_QD + j])
         rhs[j] = force * arm + stop - rhs[j]
         dpa, dpb = chamber_rates(p, j, pos, vel, q_a, q_b, p_a, p_b, p[P_PRELIEF])
@@ -332,7 +345,12 @@ def _hydraulic_rates(
         ud = x[S_UD + j]
         dx[S_U + j] = ud
         dx[S_UD + j] = wv * wv * (cmd[j] - x[S_U + j]) - 2.0 * zv * wv * ud
-    rhs[3] = -p[P_SW_DAMPING] * p[P_BC] * x[S_QD + 3] - rhs[3]
+    # the hinge damps the payload's rate relative to the link it hangs from (q1 − q2 is the
+    # telescope's angle), and its reaction acts on that link (docs/model.md §4.2)
+    hinge = p[P_SW_DAMPING] * p[P_BC] * (x[S_QD + 3] - x[S_QD] + x[S_QD + 1])
+    rhs[0] += hinge
+    rhs[1] -= hinge
+    rhs[3] = -hinge - rhs[3]
     solve_spd4(M, rhs, acc)
     for k in range(4):
         dx[k] = x[S_QD + k]
@@ -432,7 +450,7 @@ def _kinematic_rates(
     dx[3] = x[S_QD + 3]
     dx[S_QD + 3] = (
         -(
-            p[P_SW_DAMPING] * p[P_BC] * x[S_QD + 3]
+            p[P_SW_DAMPING] * p[P_BC] * (x[S_QD + 3] - x[S_QD] + x[S_QD + 1])
             + mc * (fy + a2) * lc * s4
             + mc * (a1 + fx) * lc * c4
         )
@@ -465,13 +483,15 @@ def rates(
     pitch: float = 0.0,
     pitch_rate: float = 0.0,
     pitch_acc: float = 0.0,
+    split_c: float = 0.0,
 ) -> float:
     """State rates ``dx`` of one rig for spool commands ``cmd`` (3) and heave acceleration
     ``zdd`` (m/s²); returns the supply power (W). A surging and pitching base adds
     ``surge_acc`` ẍ_O (m/s²), ``pitch`` θ (rad), ``pitch_rate`` θ̇ (rad/s) and ``pitch_acc``
-    θ̈ (rad/s², docs/model.md §4.4). Allocates scratch space: for tests and reference
-    solvers, not for the hot loop. The valve memories' rates are zero (they change between
-    sub-steps, :func:`_apply_valve_memory`)."""
+    θ̈ (rad/s², docs/model.md §4.4). ``split_c`` (N s/m) leaves that part of the telescope's
+    linear seal damping out (:func:`split_seal_damping`: the rates the kernel's RK4 sees).
+    Allocates scratch space: for tests and reference solvers, not for the hot loop. The valve
+    memories' rates are zero (they change between sub-steps, :func:`_apply_valve_memory`)."""
     base = np.empty(N_BASE)
     base[BASE_SURGE_ACC] = surge_acc
     base[BASE_HEAVE_ACC] = zdd
@@ -487,7 +507,9 @@ def rates(
         rhs = np.zeros(4)
         acc = np.zeros(4)
         relax = np.zeros(3)  # unused: the plain ODE, ż from the LuGre law itself
-        return _hydraulic_rates(p, x, cmd, base, dx, M, rhs, acc, False, relax, False, trig)
+        return _hydraulic_rates(
+            p, x, cmd, base, dx, M, rhs, acc, False, relax, False, trig, split_c
+        )
     aux = np.zeros(6)
     return _kinematic_rates(p, x, cmd, base, dx, aux, math.nan, trig)
 
@@ -504,6 +526,44 @@ def joint_rates_exceed(state: np.ndarray, bound: np.ndarray) -> bool:
             if abs(state[i, S_QD + j]) > bound[i, j]:
                 return True
     return False
+
+
+SPLIT_DAMPING_RATE = 1.5
+"""h c / (m_3 + m_C) (−) beyond which the kernel splits the telescope's linear seal damping
+c = σ1 + F_v off its RK4 (:func:`split_seal_damping`). On the light telescope this damping is
+the rig's fastest mode, λ ≈ −c (M⁻¹)_33 (real; (M⁻¹)_33 ≈ 1.7/(m_3 + m_C)), at RK4's limit
+h|λ| = 2.785 for c ≈ 1.6 (m_3 + m_C)/h; what RK4 keeps of it stays at h|λ| ≈ 2.5. Below the
+rate nothing is split: the nominal rig at 600 Hz (1.0) and at 500 Hz (1.2), and every draw of
+the default randomisation at 600 Hz (at most 1.48), are integrated by RK4 alone, as before."""
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def split_seal_damping(p: np.ndarray, dt: float) -> float:
+    """The part of the telescope's linear seal damping (N s/m) that the kernel advances by its
+    exact flow instead of RK4, for the physics step ``dt`` (s): the excess of c = σ1 + F_v
+    (F_v for the tanh law; 0 with friction off) over SPLIT_DAMPING_RATE (m_3 + m_C)/h.
+
+    Over a sub-step of h it takes a half-step of M v̇ = −c_s e_3 e_3ᵀ v before the RK4 step and
+    one after (Strang splitting, docs/model.md §6): exp(A τ) of that rank-one A is exact, so
+    any c_s is stable, and what RK4 carries keeps h|λ| ≈ 2.5, inside its limit. Rigs at or
+    below the rate (the nominal one) are integrated exactly as before (0 returned)."""
+    c = p[P_CYL + 2 * CYL_STRIDE + C_FV]
+    if p[P_FRIC_MODEL] == FRICTION_LUGRE:
+        c += p[P_LUGRE + 2 * LUGRE_STRIDE + L_SIGMA1]
+    c *= p[P_SW_FRICTION]
+    cap = SPLIT_DAMPING_RATE * (p[P_M3] + p[P_MC]) / dt
+    return max(0.0, c - cap)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _damping_step(x: np.ndarray, column: np.ndarray, split_c: float, tau: float) -> None:
+    """Advance the joint rates of ``x`` by ``tau`` s of M v̇ = −c_s e_3 e_3ᵀ v exactly, for
+    ``column`` = M⁻¹ e_3 (the telescope's column of the inverse mass matrix) and c_s =
+    ``split_c`` (N s/m): v + column (v_3 / column_3) (e^{−c_s column_3 τ} − 1)."""
+    m33 = column[2]
+    factor = x[S_QD + 2] / m33 * (math.exp(-split_c * m33 * tau) - 1.0)
+    for k in range(4):
+        x[S_QD + k] += column[k] * factor
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
@@ -630,9 +690,10 @@ def _substep_command(
     was saturated.
 
     The inner layers use the nominal parameters ``nominal`` (what a controller knows) and what
-    the drive measures, ``meas`` (9 scratch: q1..q3, their rates, p_A): with the sensing switch
-    on, the delayed, quantised signals of :func:`heave_gym.model.sensors.inner_measure`, and the
-    command reaches the valves after the network delay; with it off, the true state, undelayed.
+    the drive measures, ``meas`` (12 scratch: q1..q3, their rates, p_A, p_B): with the sensing
+    switch on, the delayed, quantised signals of :func:`heave_gym.model.sensors.inner_measure`,
+    and the command reaches the valves after the network delay; with it off, the true state,
+    undelayed.
     ``latencies`` are the rig's ``sensors.drive_latencies``, split once per control period.
     """
     sensing = p[P_SW_SENSING] != 0.0
@@ -653,6 +714,7 @@ def _substep_command(
                 meas[j] = x[j]
                 meas[3 + j] = x[S_QD + j]
                 meas[6 + j] = x[S_PA + j]
+                meas[9 + j] = x[S_PB + j]
         # one sin/cos pair per measured angle serves the Jacobian and the cylinder geometry;
         # ``meas_trig`` keeps each angle with its pair, reused while the encoder's count holds
         for j in range(2):
@@ -678,8 +740,9 @@ def _substep_command(
             else:
                 arm = 1.0  # the telescope's cylinder acts along the joint
             u = servo_opening(
-                nominal, gains, j, arm * qd_ref[j], arm * meas[3 + j], meas[6 + j], servo_state, dt
-            )
+                nominal, gains, j, arm * qd_ref[j], arm * meas[3 + j], meas[6 + j], servo_state,
+                dt, meas[9 + j],
+            )  # fmt: skip
             if u >= 1.0 or u <= -1.0:
                 saturated = True
             cmd[j] = u
@@ -784,7 +847,8 @@ def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
 def scratch_size(n_sub: int, n_components: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
     for a base motion of ``n_components`` frequencies."""
-    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 9 + 6 + (2 * n_sub + 4) * N_BASE + 9 + 12
+    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 12 + 6 + (2 * n_sub + 4) * N_BASE + 9 + 12
+    base += 4 + 4  # the split damping's unit vector and column of M⁻¹
     return base + 2 * N_TRIG + base_motion_work(2 * n_sub + 1, n_components)
 
 
@@ -829,9 +893,9 @@ def _advance_row(
     pinv = scratch[at + 30 : at + 36].reshape((3, 2))
     qd_ref = scratch[at + 36 : at + 39]
     cmd = scratch[at + 39 : at + 42]
-    meas = scratch[at + 42 : at + 51]
-    meas_trig = scratch[at + 51 : at + 57]  # the measured q1, q2, each with its sin and cos
-    at += 57
+    meas = scratch[at + 42 : at + 54]
+    meas_trig = scratch[at + 54 : at + 60]  # the measured q1, q2, each with its sin and cos
+    at += 60
     n_motion = 2 * n_sub + 1
     # the base motion every half sub-step
     motion = scratch[at : at + n_motion * N_BASE].reshape((n_motion, N_BASE))
@@ -851,6 +915,9 @@ def _advance_row(
     trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
     trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
     at += 2 * N_TRIG
+    unit = scratch[at : at + 4]  # e_3, then M⁻¹ e_3: the split damping's
+    column = scratch[at + 4 : at + 8]
+    at += 8
     motion_work = scratch[at : at + base_motion_work(n_motion, heave_amp.shape[0])]
     at += base_motion_work(n_motion, heave_amp.shape[0])
     if at != scratch.shape[0]:  # the layout above and scratch_size must agree
@@ -860,6 +927,7 @@ def _advance_row(
     first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
     half = 0.5 * dt
     lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
+    split_c = split_seal_damping(p, dt) if tier == TIER_HYDRAULIC else 0.0
     # the spools' law is linear with the command held over a sub-step: their exact transitions
     # over h/2 and h (docs/model.md §6) replace RK4, on which the 40 Hz spools would bind the
     # kinematic tier's rate
@@ -890,8 +958,23 @@ def _advance_row(
             zm[c] = motion[2 * sub + 1, c]
             z1[c] = motion[2 * sub + 2, c]
         _angles(x, trig0)
+        if split_c > 0.0:
+            # Strang splitting: half the exact damping step, RK4, the other half (the column
+            # of M⁻¹ at the sub-step's start serves both)
+            s12 = trig0[0] * trig0[3] - trig0[1] * trig0[2]
+            c12 = trig0[1] * trig0[3] + trig0[0] * trig0[2]
+            mass_matrix_and_bias_trig(
+                p, trig0[0], trig0[1], s12, c12, trig0[4], trig0[5], x[2], x[S_QD : S_QD + 4],
+                p[P_G], M, rhs,
+            )  # fmt: skip
+            for k in range(4):
+                unit[k] = 1.0 if k == 2 else 0.0
+            solve_spd4(M, unit, column)
+            _damping_step(x, column, split_c, half)
         if tier == TIER_HYDRAULIC:
-            e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0)
+            e1 = _hydraulic_rates(
+                p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0, split_c
+            )
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k1[c]
             _set_spools(xs, spool_mid)
@@ -902,21 +985,27 @@ def _advance_row(
                     decay_full[j] = decay_half[j] * decay_half[j]
                 _bristle_stage(x, k1, half, relax, decay_half, xs)
             _stage_angles(x, trig0, xs, trig)
-            e2 = _hydraulic_rates(p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False, trig)
+            e2 = _hydraulic_rates(
+                p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False, trig, split_c
+            )
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + half * k2[c]
             _set_spools(xs, spool_mid)
             if lugre:
                 _bristle_stage(x, k2, half, relax, decay_half, xs)
             _stage_angles(x, trig0, xs, trig)
-            e3 = _hydraulic_rates(p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False, trig)
+            e3 = _hydraulic_rates(
+                p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False, trig, split_c
+            )
             for c in range(N_INTEGRATED):
                 xs[c] = x[c] + dt * k3[c]
             _set_spools(xs, spool_end)
             if lugre:
                 _bristle_stage(x, k3, dt, relax, decay_full, xs)
             _stage_angles(x, trig0, xs, trig)
-            e4 = _hydraulic_rates(p, xs, cmd, z1, k4, M, rhs, acc, lugre, relax, False, trig)
+            e4 = _hydraulic_rates(
+                p, xs, cmd, z1, k4, M, rhs, acc, lugre, relax, False, trig, split_c
+            )
         else:
             e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power, trig0)
             for c in range(N_INTEGRATED):
@@ -937,6 +1026,8 @@ def _advance_row(
         for c in range(N_INTEGRATED):
             x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
         _set_spools(x, spool_end)
+        if split_c > 0.0:
+            _damping_step(x, column, split_c, half)
         energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
         if lugre:
             # the bristle columns integrated the piston displacement Δx: advance z exactly,

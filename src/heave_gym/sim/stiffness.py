@@ -119,9 +119,16 @@ def rk4_limit(eigenvalue: complex) -> float:
     return lo
 
 
-def jacobian(p: np.ndarray, x: np.ndarray, tier: int) -> np.ndarray:
+def jacobian(p: np.ndarray, x: np.ndarray, tier: int, dt: float | None = None) -> np.ndarray:
     """∂ẋ/∂x (N_STATE, N_STATE) of :func:`heave_gym.sim.kernel.rates` at state ``x``, valves
-    commanded shut, no heave acceleration, by central differences (steps 10⁻⁷ relative)."""
+    commanded shut, no heave acceleration, by central differences (steps 10⁻⁷ relative).
+
+    With the physics step ``dt`` (s) the rates are those the kernel's RK4 integrates at that
+    step: without the part of the telescope's seal damping it advances exactly
+    (:func:`heave_gym.sim.kernel.split_seal_damping`); None: the whole model."""
+    split = 0.0
+    if dt is not None and tier == kernel.TIER_HYDRAULIC:
+        split = float(kernel.split_seal_damping(np.asarray(p, dtype=np.float64), float(dt)))
     jac = np.empty((N_STATE, N_STATE))
     plus = np.array(x, dtype=np.float64)
     minus = plus.copy()
@@ -132,18 +139,18 @@ def jacobian(p: np.ndarray, x: np.ndarray, tier: int) -> np.ndarray:
         step = 1e-7 * max(1.0, abs(x[i]))
         plus[i] = x[i] + step
         minus[i] = x[i] - step
-        kernel.rates(p, plus, cmd, 0.0, tier, f_plus)
-        kernel.rates(p, minus, cmd, 0.0, tier, f_minus)
+        kernel.rates(p, plus, cmd, 0.0, tier, f_plus, 0.0, 0.0, 0.0, 0.0, split)
+        kernel.rates(p, minus, cmd, 0.0, tier, f_minus, 0.0, 0.0, 0.0, 0.0, split)
         jac[:, i] = (f_plus - f_minus) / (2.0 * step)
         plus[i] = minus[i] = x[i]
     return jac
 
 
-def rk4_jacobian(p: np.ndarray, x: np.ndarray, tier: int) -> np.ndarray:
+def rk4_jacobian(p: np.ndarray, x: np.ndarray, tier: int, dt: float | None = None) -> np.ndarray:
     """:func:`jacobian` on :data:`RK4_COLUMNS`. The spools' rates depend on nothing but the
     held command, so the full Jacobian is block-triangular and these rows and columns carry
     exactly the other modes."""
-    return jacobian(p, x, tier)[np.ix_(RK4_COLUMNS, RK4_COLUMNS)]
+    return jacobian(p, x, tier, dt)[np.ix_(RK4_COLUMNS, RK4_COLUMNS)]
 
 
 @dataclass(frozen=True)
@@ -198,8 +205,9 @@ def fastest_modes(
     pair is kept.
 
     The spools are left out (:func:`rk4_jacobian`): the kernel advances them by their exact
-    transition (docs/model.md §6), not by RK4."""
-    eig = np.linalg.eigvals(rk4_jacobian(p, x, tier))
+    transition (docs/model.md §6), not by RK4, and so is the part of the telescope's seal
+    damping that :func:`heave_gym.sim.kernel.split_seal_damping` splits off at this step."""
+    eig = np.linalg.eigvals(rk4_jacobian(p, x, tier, dt))
     if not np.all(np.isfinite(eig)):
         raise FloatingPointError(f"the rates are not finite near the state {state or x}")
     eig = eig[eig.imag >= 0.0]
@@ -251,12 +259,13 @@ SENSITIVITY_TABLE = _sensitivity_table()
 
 
 def sensitivities(
-    p: np.ndarray, x: np.ndarray, tier: int, eigenvalue: complex
+    p: np.ndarray, x: np.ndarray, tier: int, eigenvalue: complex, dt: float | None = None
 ) -> list[tuple[str, str, float]]:
     """(config field, mechanism, d ln|λ| / d ln θ) of the mode ``eigenvalue`` for every
     parameter θ of :data:`SENSITIVITY_TABLE` that is non-zero, largest magnitude first.
 
-    Each parameter is scaled by 1 % and the perturbed eigenvalue nearest to λ is followed.
+    Each parameter is scaled by 1 % and the perturbed eigenvalue nearest to λ is followed;
+    ``dt`` as for :func:`jacobian`.
     """
     out = []
     for index, field, mechanism in SENSITIVITY_TABLE:
@@ -264,7 +273,7 @@ def sensitivities(
             continue
         perturbed = p.copy()
         perturbed[index] *= _SENSITIVITY_STEP
-        eig = np.linalg.eigvals(rk4_jacobian(perturbed, x, tier))
+        eig = np.linalg.eigvals(rk4_jacobian(perturbed, x, tier, dt))
         nearest = eig[np.argmin(np.abs(eig - eigenvalue))]
         value = math.log(abs(nearest) / abs(eigenvalue)) / math.log(_SENSITIVITY_STEP)
         out.append((field, mechanism, value))
@@ -296,6 +305,17 @@ def _mechanism(ranked: list[tuple[str, str, float]]) -> str:
     return best[0] if best[1] > 0.05 else "mode"
 
 
+_BREAKAWAY = {lugre_index(j, L_FS): cylinder_index(j, C_FC) for j in range(3)}
+
+
+def _config_value(p: np.ndarray, index: int) -> float:
+    """The value of :data:`SENSITIVITY_TABLE`'s config field at packed ``index``: the packed
+    vector holds the breakaway force F_S (N), the config its ratio F_S / F_C (−)."""
+    if index in _BREAKAWAY:
+        return float(p[index] / p[_BREAKAWAY[index]])
+    return float(p[index])
+
+
 @functools.cache
 def _nominal() -> np.ndarray:
     return pack_params(nominal_rig())
@@ -308,7 +328,7 @@ def diagnose(p: np.ndarray, x: np.ndarray, tier: int, mode: Mode, physics_rate: 
     lists the three parameters it depends on most, with the direction that slows it, the
     parameters that differ from the nominal rig, and the physics rate (Hz) that would carry it.
     """
-    ranked = sensitivities(p, x, tier, mode.eigenvalue)
+    ranked = sensitivities(p, x, tier, mode.eigenvalue, 1.0 / physics_rate)
     advice = [
         f"{'lower' if value > 0 else 'raise'} {field} (d ln|λ|/d ln θ = {value:+.2f})"
         for field, _, value in ranked[:3]
@@ -318,9 +338,9 @@ def diagnose(p: np.ndarray, x: np.ndarray, tier: int, mode: Mode, physics_rate: 
     advice.append(f"or raise physics_rate above {math.ceil(needed)} Hz (now {physics_rate:g} Hz)")
     nominal = _nominal()
     changed = [
-        f"{field} = {p[index]:.4g} (nominal {nominal[index]:.4g})"
+        f"{field} = {_config_value(p, index):.4g} (nominal {_config_value(nominal, index):.4g})"
         for index, field, _ in SENSITIVITY_TABLE
-        if not math.isclose(p[index], nominal[index], rel_tol=1e-9)
+        if not math.isclose(_config_value(p, index), _config_value(nominal, index), rel_tol=1e-9)
     ]
     text = f"{_mechanism(ranked)}, {mode.describe()}; to slow it: " + ", ".join(advice)
     if changed:

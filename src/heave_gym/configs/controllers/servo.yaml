@@ -16,7 +16,7 @@ joint_velocity_limits: [0.30, 0.40, 0.12]
 
 nullspace_gain: 0.05
   # k_h (1/s) in q̇0 = -k_h W⁻¹ ∂h/∂q (eq. 13 with the sign that lowers h, in the metric of the
-  # weighted pseudo-inverse): slow self-motion, well below the 10 Hz hydraulic mode, so it never
+  # weighted pseudo-inverse): slow self-motion, well below the 7 Hz boom oil spring, so it never
   # competes with tracking. 0.5 gave 0.13 m/s of telescope self-motion at scenario A's start
   # pose, above its 0.12 m/s limit.
 
@@ -43,3 +43,21 @@ pid:                          # on the cylinder-velocity error (m/s) -> spool op
   kp: [0.0, 0.0, 0.0]         # s/m
   ki: [10.0, 10.0, 10.0]      # 1/m
   kd: [0.0, 0.0, 0.0]         # s²/m
+
+pressure_feedback:            # dynamic pressure feedback at the physics rate (docs/model.md §9.4)
+  # u -= k_pf · HP(p_L), p_L = p_A − (A_B/A_A) p_B from the drive's chamber transmitters (delayed,
+  # quantised, noisy as the drive reads them), HP a first-order high-pass. The feed-forward
+  # (eq. 19) compensates the flow's pressure dependence and so cancels the valve's flow-pressure
+  # coefficient K_c, which damps the oil-spring mode of a valve-controlled cylinder; this term
+  # gives it back as K_c,eq = K_q k_pf (≈ 3e-13 m^3/(s Pa) on the boom, about the null leakage's
+  # own K_c) above the corner, where the static load (served by the feed-forward and the
+  # integral) is not fed back. Measured (issue 27; analytic baseline, scenario A, seeds
+  # 1000-1001, residual swing): with F_C and F_v x0.25 the boom's sliding oil spring (≈ 5 Hz)
+  # closes a limit cycle through the LQR loop without it (6.02 deg); boom k_pf 1e-9 leaves one
+  # seed cycling (6.6 deg), 2e-9 0.15 deg, 3e-9 0.15 deg, 1e-8 0.12 deg. At nominal friction the
+  # term costs a little swing (C 0.086 -> 0.092 deg at 3e-9, 0.109 at 1e-8 on all three, 0.16 at
+  # 3e-8), so the boom alone gets 3e-9: its mode is the one that slides into the LQR's band. The
+  # knuckle's and telescope's modes (26 Hz and up) are where the spool's lag and the 2 ms of
+  # sensing and command latency turn the term reactive; they keep 0.
+  gain: [3.0e-9, 0.0, 0.0]    # 1/Pa: spool fraction per Pa of high-passed load pressure
+  corner_hz: 1.0              # Hz: above the 0.1-0.2 Hz heave, below the 5-7 Hz boom mode
