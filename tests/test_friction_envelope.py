@@ -32,11 +32,12 @@ BAND_HZ = 2.0  # Hz: the oscillation band starts here (above the 0.79 Hz swing)
 CORNERS = envelope_corners()
 
 ALL_HIGH = (
-    "the stacked high end (F_C 200 N at F_S/F_C 2.5, F_v 4000 N s/m, σ0 3e6 N/m, σ1 3000 N s/m, "
-    "null leakage 0.3 L/min, hysteresis 0.5 %, threshold 0.2 %) measured 4.6x of nominal on A "
-    "(0.84 deg), 2.3x on C (0.216 deg), 4.0x on SeaState (0.41 deg): the seals' breakaway and "
-    "the valve's dead band together swallow the LQR's small commands, so the last swing decays "
-    "on the hinge damping alone; no limit cycle (docs/model.md §10.4)"
+    "the stacked high end (F_C 200 N at F_S/F_C 2.5, v_s 20 mm/s, F_v 4000 N s/m, σ0 3e6 N/m, "
+    "σ1 3000 N s/m, null leakage 0.3 L/min, hysteresis 0.5 %, threshold 0.2 %) measured 4.6x "
+    "of nominal on A (0.84 deg), 2.3x on C (0.216 deg), 2.4x on SeaState (0.249 deg), seeds "
+    "1000-1002: each end alone costs at most 1.6x, and together the seals' breakaway and the "
+    "valve's dead band swallow the LQR's small commands, so the last swing decays on the hinge "
+    "damping alone; no limit cycle (docs/model.md §10.4)"
 )
 """Why the all-high corner misses the 2x bound (its strict xfail)."""
 
@@ -128,3 +129,43 @@ def test_the_stacked_high_end_does_not_limit_cycle(scenario: str) -> None:
     _, nominal_band = _run(scenario, "nominal")
     _, band = _run(scenario, "all-high")
     assert band <= 3.0 * nominal_band + 1e-4, (band, nominal_band)
+
+
+def test_friction_splits_are_the_envelope_ends() -> None:
+    """configs/splits.yaml's friction-low and friction-high set every cylinder to the
+    envelope's all-low and all-high corner (one definition: the split data must follow
+    FRICTION_ENVELOPE)."""
+    from heave_gym.evaluation.splits import load_splits
+
+    splits = load_splits()
+    for name, corner in (("friction-low", "all-low"), ("friction-high", "all-high")):
+        env = splits[name].env_kwargs("A")
+        assert env["randomize"] is False
+        assert env["params"] == envelope_overrides(CORNERS[corner]), name
+
+
+def test_default_randomisation_lies_inside_the_envelope() -> None:
+    """DEFAULT_RANDOMIZATION's friction and null ranges are kept (the shipped agents' training
+    distribution and the ``randomized`` split, docs/model.md §14) and lie inside the envelope."""
+    from heave_gym.envs.randomization import DEFAULT_RANDOMIZATION
+    from heave_gym.params import nominal_rig
+
+    nominal = nominal_rig().model_dump()["cylinders"]["boom"]
+    checked = 0
+    for key, spec in DEFAULT_RANDOMIZATION.items():
+        if not key.startswith("cylinders.*."):
+            continue
+        fields = key.removeprefix("cylinders.*.").strip("{}").split(",")
+        for field in fields:
+            if field not in FRICTION_ENVELOPE:
+                continue
+            head, _, tail = field.partition(".")
+            value = nominal[head][tail] if tail else nominal[head]
+            if isinstance(spec, dict):
+                low, high = (f * value for f in spec["relative"])
+            else:
+                low, high = spec
+            lo, hi = FRICTION_ENVELOPE[field]
+            assert lo <= low * (1 + 1e-12) and high <= hi * (1 + 1e-12), (field, low, high)
+            checked += 1
+    assert checked >= 7

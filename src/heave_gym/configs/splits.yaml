@@ -12,7 +12,7 @@ randomized:
   env:
     randomize: true
 ood:
-  description: "out of distribution: a payload of 3.5 kg (the randomisation draws 1.5-2.5 kg), valve-command and MRU latencies twice the randomisation's largest, and on SeaState Hs 0.4-0.6 m (the scenario draws 0.1-0.4 m); no randomisation"
+  description: "out of distribution: a payload of 3.5 kg (the randomisation draws 1.5-2.5 kg), valve-command and MRU latencies twice the randomisation's largest, and on SeaState Hs 0.4-0.6 m drawn (the scenario draws 0.1-0.4 m), which the scenario scales into the platform's ±0.30 m stroke: the peak heave then reaches the stroke's 0.30 m, not a proportionally higher sea; no randomisation"
   env:
     randomize: false
     params:
@@ -26,3 +26,46 @@ ood:
       scenario_overrides:
         heave:
           hs: [0.4, 0.6]               # m; the scenario draws 0.1-0.4 m (scaled into the stroke)
+# Friction sensitivity (issue 27, docs/model.md §10.4): the rig at the stacked ends of
+# FRICTION_ENVELOPE (envs/randomization.py, which a test holds these values to), every seal-friction
+# and valve-null value assumed in configs/rig/nominal.yaml at its plausible low or high end on all
+# three cylinders; no randomisation. A conclusion that holds on nominal but not here rests on the
+# assumed friction.
+friction-low:
+  description: "friction envelope, low end (docs/model.md §10.4): F_C 25 N, F_S/F_C 1.1, v_s 1 mm/s, F_v 500 N s/m, sigma0 5e5 N/m, sigma1 300 N s/m, null leakage 0.05 L/min, hysteresis 0.05 %, threshold 0.01 %; no randomisation"
+  env:
+    randomize: false
+    params:
+      cylinders:
+        boom: &friction_low
+          coulomb_friction: 25.0
+          breakaway_ratio: 1.1
+          stribeck_velocity: 0.001
+          viscous_friction: 500.0
+          bristle_stiffness: 500000.0
+          bristle_damping: 300.0
+          null_region:
+            leakage_flow: 8.3333e-7
+            hysteresis: 0.0005
+            threshold: 0.0001
+        knuckle: *friction_low
+        telescope: *friction_low
+friction-high:
+  description: "friction envelope, high end (docs/model.md §10.4): F_C 200 N, F_S/F_C 2.5, v_s 20 mm/s, F_v 4000 N s/m, sigma0 3e6 N/m, sigma1 3000 N s/m, null leakage 0.3 L/min, hysteresis 0.5 %, threshold 0.2 %; no randomisation"
+  env:
+    randomize: false
+    params:
+      cylinders:
+        boom: &friction_high
+          coulomb_friction: 200.0
+          breakaway_ratio: 2.5
+          stribeck_velocity: 0.02
+          viscous_friction: 4000.0
+          bristle_stiffness: 3000000.0
+          bristle_damping: 3000.0
+          null_region:
+            leakage_flow: 5.0e-6
+            hysteresis: 0.005
+            threshold: 0.002
+        knuckle: *friction_high
+        telescope: *friction_high

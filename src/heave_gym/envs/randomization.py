@@ -73,6 +73,11 @@ threshold between a quarter and all of the nominal values (0.2 %, 0.05 %; assume
 confirmed from the data sheet, docs/model.md §3.2). The overlap is not drawn: the nominal
 spool is zero-lap, and an overlapped spool is another valve.
 
+The friction and null ranges lie inside :data:`FRICTION_ENVELOPE` and are kept, not widened
+to it (docs/model.md §14): they are the shipped agents' training distribution and the
+``randomized`` split's; the envelope's ends are the ``friction-low`` and ``friction-high``
+splits (configs/splits.yaml).
+
 The seal stiction (docs/model.md §3.5): the breakaway ratio F_S/F_C (absolute, 1.2–2) and the
 Stribeck velocity (× 0.5–2), one draw each for all cylinders: assumed spreads around the
 assumed nominal values, since no published spread for hydraulic-cylinder seals was found

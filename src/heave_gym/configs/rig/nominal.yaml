@@ -95,7 +95,11 @@ cylinders:
                               # h|lambda| ≈ 1.02 at 1 kHz
     bristle_damping: 1000.0   # N s/m, sigma1. Assumed (design): ζ ≈ 0.18 on the telescope;
                               # below F_v / (F_S/F_C - 1), so the law stays dissipative
-    valve_nominal_flow: 8.3333e-5     # Q_N = 5 L/min at dp_N per land (docs/model.md §10.2)
+    valve_nominal_flow: 8.3333e-5     # Q_N = 5 L/min at dp_N per land: assumed, not a size of
+                              # the cited 4WRPEH 6 series (its ordering code lists 4, 12, 24
+                              # and 40 L/min at 35 bar per edge); it stands for the boom's
+                              # valve between the 4 and 12 L/min sizes, whose margins it keeps
+                              # (docs/model.md §10.2)
     valve_nominal_pressure_drop: 3.5e6  # dp_N (docs/model.md §10.2)
     null_region:              # Bosch Rexroth 4WRPEH 6 (data sheet RE 29121, editions 2019-02
                               # and 2022-08, p. 1-2: direct operated, control spool and sleeve
