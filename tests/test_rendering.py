@@ -99,6 +99,63 @@ def test_heave_moves_the_platform_and_the_crane(renderer: CraneRenderer) -> None
     assert tuple(a[ground[1], 5]) == tuple(b[ground[1], 5]) == rendering.SEA
 
 
+def test_surge_and_pitch_move_the_crane_and_the_payload_where_they_should() -> None:
+    """The platform's full pose: every drawn point of frame L is (x, z) + R(θ) l, so the tool
+    point is where the simulator's frame-L tool point lands in the global frame (eq. P4
+    inverted), the payload hangs at q4 + θ from the true vertical, and a pitched frame
+    differs from an unpitched one on the deck: a deck point off the pedestal is deck-coloured
+    in the pitched frame only at its pitched place."""
+    r = CraneRenderer(RIG, "rgb_array", METADATA)
+    p = pack_params(RIG)
+    q = np.array([*START, 0.1])
+    surge, heave, pitch = 0.15, -0.1, 0.2
+    flat = {k: np.array(v) for k, v in r.geometry(q, heave).items()}
+    moved = {k: np.array(v) for k, v in r.geometry(q, heave, surge=surge, pitch=pitch).items()}
+    c, s_ = math.cos(pitch), math.sin(pitch)
+    rotation = np.array([[c, -s_], [s_, c]])
+    state = np.zeros((1, 20))
+    state[0, :4] = q
+    local_tip = tool_point(p, state)[0]
+    origin = np.array([surge, heave])
+    np.testing.assert_allclose(moved["joint1"], origin, atol=1e-12)
+    np.testing.assert_allclose(moved["tool_point"], origin + rotation @ local_tip, atol=1e-12)
+    hang = moved["payload"] - moved["tool_point"]
+    assert math.atan2(hang[0], -hang[1]) == pytest.approx(q[3] + pitch, abs=1e-12)
+    # the pose moves the tool point by more than the surge and heave alone
+    assert np.linalg.norm(moved["tool_point"] - (flat["tool_point"] + [surge, 0.0])) > 0.1
+    a = r.draw(q=q, heave=heave, target=(1.0, 1.0))
+    b = r.draw(q=q, heave=heave, target=(1.0, 1.0), surge=surge, pitch=pitch)
+    assert a is not None and b is not None and np.any(a != b)
+    _, x1, y0, y1 = rendering.DECK
+    point = (x1 - 0.1, 0.5 * (y0 + y1))  # on the deck, near its end, off the pedestal
+    pitched = r.to_screen(*(origin + rotation @ np.array(point)))
+    flat_place = r.to_screen(point[0], point[1] + heave)
+    for frame, here, there in ((b, pitched, flat_place), (a, flat_place, pitched)):
+        assert tuple(frame[here[1], here[0]]) == rendering.DECK_COLOUR
+        assert tuple(frame[there[1], there[0]]) != rendering.DECK_COLOUR
+    r.close()
+
+
+def test_the_env_draws_the_vessel_pose() -> None:
+    """A Vessel env's frame is drawn at the platform's surge and pitch: it differs from the
+    frame the heave alone would give at the same joints."""
+    env = gym.make("HeaveCrane-Vessel-v0", render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        for _ in range(50):
+            env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        frame = env.render()
+        info = env.unwrapped.task.row_info(0)
+        assert abs(info["platform_pitch"]) > 1e-3
+        heave_only = env.unwrapped._renderer.draw(
+            q=info["q"], heave=info["platform_heave"], target=info["tool_point_ref"],
+            time=info["time"],
+        )  # fmt: skip
+        assert np.any(frame != heave_only)
+    finally:
+        env.close()
+
+
 def test_geometry_matches_the_model() -> None:
     """Drawn points are the model's: tool point, payload, and the cylinder pin distances."""
     r = CraneRenderer(RIG, "rgb_array", METADATA)

@@ -133,3 +133,23 @@ def test_a_scenario_without_a_metrics_section_measures_whole_episodes() -> None:
     assert (scenario.metrics.tracking_from, scenario.metrics.residual_from) == (0.0, 0.0)
     shifted = load_scenario(scenario, overrides={"metrics": {"residual_from": 5.0}})
     assert shifted.metrics.residual_from == 5.0
+
+
+def test_vessel_reference_is_checked_over_the_platform_pose_envelope() -> None:
+    """Issue 27: the workspace check ignored the pitch lever arm. A vessel's reference is
+    checked at every corner of the platform's surge, heave and pitch limits, seen from frame L
+    (l = Rᵀ(θ) (r − (x, z)), eq. P4): the paper's line end [1.4, 0.7] m is reachable under
+    ±0.30 m of heave alone, but not when the platform also pitches by its 15°, and the error
+    names the pose; the Vessel scenario's own [1.0, 1.0] m passes."""
+    from heave_gym.envs.scenarios import check_scenario, load_scenario
+    from heave_gym.model.kinematics import inverse_kinematics
+    from heave_gym.params import load_rig
+
+    rig = load_rig()
+    check_scenario(load_scenario("Vessel"), rig, 0.8)
+    point = (1.4, 0.7)
+    for dz in (-0.3, 0.0, 0.3):
+        assert inverse_kinematics(rig, (point[0], point[1] - dz), n_scan=101) is not None
+    scenario = load_scenario("Vessel", {"reference": {"start": list(point)}})
+    with pytest.raises(ValueError, match=r"pitch [+-]0\.260 rad\) is outside the rig's workspace"):
+        check_scenario(scenario, rig, 0.8)

@@ -106,6 +106,8 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
             trace=self._trace,
             time=info["time"],
             payload_length=float(self.task.batch.plant[0, P_LC]),  # the randomised one
+            surge=float(info["platform_surge"]),
+            pitch=float(info["platform_pitch"]),
         )
 
     def close(self) -> None:

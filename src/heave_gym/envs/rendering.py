@@ -71,6 +71,15 @@ def _unit(angle: float) -> tuple[float, float]:
     return math.cos(angle), math.sin(angle)
 
 
+def _platform_point(
+    point: tuple[float, float], surge: float, heave: float, pitch: float
+) -> tuple[float, float]:
+    """The global point (m) of ``point`` (m) given in frame L: (x, z) + R(θ) l for the
+    platform's surge x, heave z (m) and pitch θ (rad)."""
+    c, s = math.cos(pitch), math.sin(pitch)
+    return surge + c * point[0] - s * point[1], heave + s * point[0] + c * point[1]
+
+
 class CraneRenderer:
     """Draws the crane with pygame; ``"human"`` opens a window, ``"rgb_array"`` returns pixels.
 
@@ -122,9 +131,18 @@ class CraneRenderer:
 
     # --- geometry (no pygame) ---------------------------------------------------------------
     def geometry(
-        self, q: Sequence[float], heave: float, payload_length: float | None = None
+        self,
+        q: Sequence[float],
+        heave: float,
+        payload_length: float | None = None,
+        surge: float = 0.0,
+        pitch: float = 0.0,
     ) -> dict[str, tuple[float, float]]:
-        """Key points of the rig (global frame, m) at joints ``q`` = (q1, q2, q3, q4), heave z.
+        """Key points of the rig (global frame, m) at joints ``q`` = (q1, q2, q3, q4) and the
+        platform's pose: heave z (m), surge x (m), pitch θ (rad). The crane's points are in
+        frame L, whose origin (joint 1) sits at (x, z) turned by θ (docs/model.md §4.4): a
+        point l of frame L is drawn at (x, z) + R(θ) l; q4 is the payload's angle in frame L,
+        so it hangs at q4 + θ from the true vertical.
 
         ``payload_length`` is the true L_C (m) of a randomised plant (default: the rig's).
 
@@ -135,7 +153,6 @@ class CraneRenderer:
         """
         q1, q2, q3, q4 = (float(v) for v in q[:4])
         links, cyl = self.rig.links, self.rig.cylinders
-        z = float(heave)
         L1, L2 = links.boom.length, links.knuckle.length
         e1, e2 = _unit(q1), _unit(q1 - q2)
         n2 = (-e2[1], e2[0])  # link 2's upward normal
@@ -145,13 +162,13 @@ class CraneRenderer:
         ) -> tuple[float, float]:
             return origin[0] + s * d[0], origin[1] + s * d[1]
 
-        j1 = (0.0, z)
+        j1 = (0.0, 0.0)  # frame L; mapped to the global frame at the end
         j2 = at(j1, e1, L1)
         tip = at(j2, e2, L2 + q3)
         lc = self.rig.pendulum.length if payload_length is None else float(payload_length)
         payload = (tip[0] + lc * math.sin(q4), tip[1] - lc * math.cos(q4))
         b0, b1, offset = TELESCOPE_CYLINDER
-        return {
+        local = {
             "joint1": j1,
             "joint2": j2,
             "link2_end": at(j2, e2, L2),
@@ -168,6 +185,7 @@ class CraneRenderer:
             "tele_cyl_end": at(at(j2, e2, b1), n2, offset),
             "tele_rod_end": at(at(j2, e2, b1 + q3), n2, offset),
         }
+        return {key: _platform_point(point, surge, heave, pitch) for key, point in local.items()}
 
     def to_screen(self, x: float, y: float) -> tuple[int, int]:
         """Pixel of the global point (x, y) m (screen y grows downwards)."""
@@ -185,6 +203,8 @@ class CraneRenderer:
         trace: Iterable[tuple[float, float]] = (),
         time: float = 0.0,
         payload_length: float | None = None,
+        surge: float = 0.0,
+        pitch: float = 0.0,
     ) -> np.ndarray | None:
         """Draw one frame; return an (H, W, 3) uint8 array in ``"rgb_array"`` mode, else None.
 
@@ -204,6 +224,9 @@ class CraneRenderer:
         payload_length
             True hinge-to-payload length L_C (m) when the plant is randomised (default: the
             rig's).
+        surge, pitch
+            The platform's surge x (m) and pitch θ (rad): the deck and the crane on it are
+            drawn at the platform's full pose (:meth:`geometry`).
         """
         pygame, gfxdraw = _import_pygame()
         if self._surface is None:
@@ -211,8 +234,14 @@ class CraneRenderer:
             self._clock = pygame.time.Clock()
         surf = self._surface
         surf.fill(SKY)
-        g = self.geometry(q, heave, payload_length)
+        g = self.geometry(q, heave, payload_length, surge, pitch)
         z = float(heave)
+        x_o, theta = float(surge), float(pitch)
+
+        def deck(x: float, y: float) -> tuple[float, float]:
+            # a point of the deck, given at zero pose relative to the heaving origin
+            return _platform_point((x, y), x_o, z, theta)
+
         px = self.scale  # m -> px
 
         # fixed scenery: sea below the ground line, the platform's base plate
@@ -225,12 +254,12 @@ class CraneRenderer:
         # Stewart platform: legs from the base plate to the heaving deck, then deck and pedestal
         x0, x1, y0, y1 = DECK
         for x_base, x_deck in LEGS:
-            self._line(surf, gfxdraw, (x_base, BASE_PLATE[3]), (x_deck, y0 + z), 0.025, STEEL)
-        self._rect(surf, gfxdraw, x0, x1, y0 + z, y1 + z, DECK_COLOUR)
+            self._line(surf, gfxdraw, (x_base, BASE_PLATE[3]), deck(x_deck, y0), 0.025, STEEL)
+        self._quad(surf, gfxdraw, [deck(x0, y0), deck(x1, y0), deck(x1, y1), deck(x0, y1)])
         w = PEDESTAL_HALF_WIDTH
-        self._rect(surf, gfxdraw, -w, w, y1 + z, z, DECK_COLOUR)
+        self._quad(surf, gfxdraw, [deck(-w, y1), deck(w, y1), deck(w, 0.0), deck(-w, 0.0)])
         # bracket from the pedestal to the boom cylinder's base pin
-        self._line(surf, gfxdraw, (0.0, y1 + z), g["boom_cyl_base"], 0.03, DECK_COLOUR)
+        self._line(surf, gfxdraw, deck(0.0, y1), g["boom_cyl_base"], 0.03, DECK_COLOUR)
 
         # boom with its cylinder
         self._cylinder(surf, gfxdraw, g["boom_cyl_base"], g["boom_cyl_link"], 0)
@@ -245,7 +274,7 @@ class CraneRenderer:
         self._line(surf, gfxdraw, g["tele_cyl_start"], g["tele_rod_end"], 0.012, ROD)
         self._line(surf, gfxdraw, g["tele_cyl_start"], g["tele_cyl_end"], 0.028, BARREL)
         rod_end = g["tele_rod_end"]
-        e2 = _unit(float(q[0]) - float(q[1]))
+        e2 = _unit(float(q[0]) - float(q[1]) + theta)  # the beam's direction, global
         offset = TELESCOPE_CYLINDER[2]
         rod_foot = (rod_end[0] + offset * e2[1], rod_end[1] - offset * e2[0])
         self._line(surf, gfxdraw, rod_end, rod_foot, 0.012, BARREL)
@@ -273,7 +302,10 @@ class CraneRenderer:
         self._disc(surf, gfxdraw, g["tool_point"], 0.015, JOINT)
         self._disc(surf, gfxdraw, g["payload"], 0.055, PAYLOAD)
 
-        self._text(surf, f"t = {time:6.2f} s   heave z = {z:+.3f} m")
+        status = f"t = {time:6.2f} s   heave z = {z:+.3f} m"
+        if x_o != 0.0 or theta != 0.0:
+            status += f"   surge x = {x_o:+.3f} m   pitch = {math.degrees(theta):+.2f}°"
+        self._text(surf, status)
 
         if self.render_mode == "human":
             if self._window is None:
@@ -349,6 +381,13 @@ class CraneRenderer:
         corners += [self.to_screen(x1, y1), self.to_screen(x0, y1)]
         gfxdraw.aapolygon(surf, corners, colour)
         gfxdraw.filled_polygon(surf, corners, colour)
+
+    def _quad(self, surf: Any, gfxdraw: Any, corners: Sequence[tuple[float, float]]) -> None:
+        """A filled deck-coloured polygon through ``corners`` (global m): the deck and pedestal,
+        which turn with the platform's pitch."""
+        pixels = [self.to_screen(*c) for c in corners]
+        gfxdraw.aapolygon(surf, pixels, DECK_COLOUR)
+        gfxdraw.filled_polygon(surf, pixels, DECK_COLOUR)
 
     def _disc(
         self,

@@ -7,6 +7,8 @@ minus the platform heave measured by the MRU, as the paper does for scenario C.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -310,6 +312,10 @@ def check_scenario(
             "the rig's workspace (reachable within the joint limits)"
         )
     swing = {"still": 0.0, "sine": heave.amplitude, "jonswap": stroke, "vessel": stroke}[heave.kind]
+    # a vessel's motion is scaled into the platform's surge, heave and pitch limits together
+    # (docs/model.md §7.2): its pose envelope is every corner of those limits
+    surge = rig.platform.surge_limit if heave.kind == "vessel" else 0.0
+    pitch = rig.platform.pitch_limit if heave.kind == "vessel" else 0.0
     ref = scenario.reference
     field = "reference.start" if ref.kind == "hold" else "reference.start/end"
     if ref.kind == "hold":
@@ -318,13 +324,21 @@ def check_scenario(
         start, end = np.asarray(ref.start), np.asarray(ref.end)
         points = [start + s * (end - start) for s in np.linspace(0.0, 1.0, 6)]
     for point in points:
-        for dz in sorted({-swing, 0.0, swing}):
-            local = (float(point[0]), float(point[1] - dz))
+        for dx, dz, theta in itertools.product(
+            sorted({-surge, 0.0, surge}), sorted({-swing, 0.0, swing}), sorted({-pitch, 0.0, pitch})
+        ):
+            # frame L of the platform at surge dx, heave dz, pitch θ: l = Rᵀ(θ) (r − (dx, dz))
+            # (eq. P4), so the pitch turns the reference about joint 1 by its lever arm
+            gx, gy = float(point[0]) - dx, float(point[1]) - dz
+            c, s_ = math.cos(theta), math.sin(theta)
+            local = (c * gx + s_ * gy, -s_ * gx + c * gy)
             if inverse_kinematics(rig, local, n_scan=101) is None:
                 raise ValueError(
                     f"{name}: {field} = {_point_text(ref)}: the local reference "
-                    f"[{local[0]:.3f}, {local[1]:.3f}] m (global minus a heave of {dz:+.3f} m) "
-                    "is outside the rig's workspace; expected a path the rig can reach"
+                    f"[{local[0]:.3f}, {local[1]:.3f}] m (global seen from the platform at "
+                    f"surge {dx:+.3f} m, heave {dz:+.3f} m, pitch {theta:+.3f} rad) is outside "
+                    "the rig's workspace; expected a path the rig can reach over the "
+                    "platform's whole pose envelope"
                 )
     speed = scenario.reference.peak_speed
     if speed_limit is not None and speed > speed_limit:

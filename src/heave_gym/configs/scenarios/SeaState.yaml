@@ -1,7 +1,7 @@
 # SeaState (beyond the paper): irregular JONSWAP heave with Hs and Tp drawn per episode, scaled
 # into the platform's ±0.30 m stroke, and a random start angle of the payload.
 name: SeaState
-description: "Hold the tool point at global [1.0, 1.0] m in irregular JONSWAP heave (pure heave, the paper's platform) with a payload released from up to 20°; beyond the paper, it tests whether the compensation removes the swing under a continuous irregular disturbance: the RMS angle from 20 s on is the swing left once the released one could have been damped."
+description: "Hold the tool point at global [1.0, 1.0] m in irregular JONSWAP heave (pure heave, the paper's platform) with a payload released from up to 20°; beyond the paper, it tests whether the compensation removes the swing under a continuous irregular disturbance: the RMS angle from 20 s on is the swing left once the released one could have been damped. Any realisation whose heave would leave the platform's ±0.30 m stroke is scaled down (never clipped) until its peak is 0.30 m, so a larger Hs gives a steeper-looking spectrum shape but not a larger heave: from Hs ≈ 0.6 m on every episode's peak heave is the same 0.30 m."
 primary_metric: rms_residual_pendulum_angle_deg  # RMS |q4| from 20 s on (metrics.residual_from):
                                                  # the swing left under the sea, not the release
                                                  # angle (the peak) nor the release's decay alone
