@@ -32,15 +32,16 @@ velocity reference (eq. 32). On the full hydraulic model that loop needs two add
 :class:`~heave_gym.control.control_laws.ToolPointLaw` itself (so the env's ``residual`` mode and
 this controller condition the signals alike) and configured in analytic.yaml's ``lqr`` section:
 
-* ``filter_hz`` (1.5 Hz): a first-order low-pass on the measured angle and rate. The hinge
+* ``filter_hz`` (1.0 Hz): a first-order low-pass on the measured angle and rate. The hinge
   couples tool-point acceleration straight into q̈4, so at high frequency the LQR acts as a
   position loop of gain |K2| m_C L_C / J_P (2.5 1/s with analytic.yaml's weights, 6.7 1/s
   with the earlier angle_max 0.1 rad, rate_max 0.5 rad/s) that closes through the crane's
-  ≈ 11 Hz oil-spring mode; unfiltered, it sustains an 11–12 Hz oscillation of the tool point
-  and the payload (measured on scenarios A–C; with the current weights, scenario A, seed 0,
-  last 10 s: 2.7 mm RMS horizontal error and 0.39° RMS angle unfiltered, 0.5 mm and 0.07°
-  filtered). The cut-off sits above the 0.79 Hz swing (27° of lag there) and a decade below
-  the oil-spring mode; 1.5–2 Hz measured best.
+  oil-spring modes (the boom's ≈ 7 Hz since issue 11, docs/model.md §3.2; ≈ 11 Hz before);
+  unfiltered, it sustained an 11–12 Hz oscillation of the tool point and the payload on the
+  pre-issue-11 plant (scenario A, seed 0, last 10 s: 2.7 mm RMS horizontal error and 0.39°
+  RMS angle unfiltered, 0.5 mm and 0.07° filtered). The cut-off sits above the 0.79 Hz swing
+  and 7× below the boom's oil spring; on the issue-11 plant 1.0 Hz measured best (A settles
+  in 3.4 s against 3.7 s at 1.5 Hz, analytic.yaml).
 * ``washout_time`` (0.75 s): eq. 32's integral has no restoring term: any value it holds when
   the payload is at rest is an equilibrium, offset from the reference by v / K_p, and the IMU's
   angle bias integrates into it. The integral leaks with this time constant,
