@@ -802,3 +802,29 @@ def test_servo_pid_settles_the_oil_springs(corner: bool) -> None:
         assert np.all(with_p[:2] < 0.5), with_p
     else:
         assert np.all(with_p[:2] > 1.0), with_p
+
+
+def test_numbers_the_docs_quote_are_the_configs() -> None:
+    """Issue 27 §5: docstrings and docs that quote a setting agree with the config holding it:
+    the payload filter's cut-off in analytic.py's module notes (analytic.yaml), the valve-mode
+    loop's K_i in docs/model.md §11.1 (VALVE_MODE_PID), and servo.yaml's dynamic pressure
+    feedback in docs/model.md §11.1."""
+    import re
+    from pathlib import Path
+
+    import heave_gym.controllers.analytic as analytic_module
+
+    docs = (Path(__file__).resolve().parent.parent / "docs" / "model.md").read_text("utf-8")
+    quoted = re.search(r"``filter_hz`` \(([0-9.]+) Hz\)", analytic_module.__doc__ or "")
+    assert quoted is not None
+    assert float(quoted.group(1)) == load_analytic().lqr.filter_hz
+    line = next(t for t in docs.splitlines() if "`VALVE_MODE_PID` in `controllers" in t)
+    k_i = re.search(r"K_i = ([0-9.]+) 1/m", line)
+    assert k_i is not None and {float(k_i.group(1))} == set(VALVE_MODE_PID["ki"])
+    row = next(text for text in docs.splitlines() if text.startswith("| dynamic pressure feedback"))
+    gain = re.search(r"boom ([0-9.]+)·10⁻⁹ 1/Pa", row)
+    assert gain is not None
+    assert float(gain.group(1)) * 1e-9 == pytest.approx(SERVO.pressure_feedback.gain[0])
+    assert SERVO.pressure_feedback.gain[1:] == (0.0, 0.0)
+    corner = re.search(r"; ([0-9.]+) Hz \|", row)
+    assert corner is not None and float(corner.group(1)) == SERVO.pressure_feedback.corner_hz
