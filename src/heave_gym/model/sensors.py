@@ -726,9 +726,12 @@ def inner_measure(
     counter: np.int64,
     noise_on: bool,
     out: np.ndarray,
+    read_pb: bool = True,
 ) -> None:
     """What the drive reads at this sub-step (call after :func:`sense_push`), into ``out``
-    (12): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa), p_B (3, Pa).
+    (12): q1..q3 (rad, rad, m), their rates (rad/s, rad/s, m/s), p_A (3, Pa), p_B (3, Pa);
+    with ``read_pb`` False the p_B entries are left as they were (the kernel reads them only
+    for the servo's pressure feedback).
 
     Joints: delayed by ``encoder_latency`` and quantised (encoders for q1, q2, the linear
     transducer for q3). Rates: the difference quotient over ``dt`` (s) of the quantised joints
@@ -753,7 +756,9 @@ def inner_measure(
         sense[SN_PREV_Q + j] = q
     for j in range(3):
         out[6 + j] = _ring_read(sense, kp, fp, RC_PA + j)
-        out[9 + j] = _ring_read(sense, kp, fp, RC_PB + j)
+    if read_pb:
+        for j in range(3):
+            out[9 + j] = _ring_read(sense, kp, fp, RC_PB + j)
     std = p[P_NOISE_PRESSURE]
     if noise_on and std > 0.0:
         k1 = np.uint64(key)
@@ -762,15 +767,16 @@ def inner_measure(
         pair = np.uint64(INNER_CHANNEL // 2)
         z0, z1 = _normal_pair(k1, k2, k3, ctr, pair)
         z2, z3 = _normal_pair(k1, k2, k3, ctr, pair + np.uint64(1))
-        z4, z5 = _normal_pair(k1, k2, k3, ctr, np.uint64(DRIVE_PB_CHANNEL // 2))
         out[6] += std * z0
         out[7] += std * z1
         out[8] += std * z2
-        out[9] += std * z3
-        out[10] += std * z4
-        out[11] += std * z5
+        if read_pb:
+            z4, z5 = _normal_pair(k1, k2, k3, ctr, np.uint64(DRIVE_PB_CHANNEL // 2))
+            out[9] += std * z3
+            out[10] += std * z4
+            out[11] += std * z5
     res_p = p[P_RES_PRESSURE]
-    for j in range(6):
+    for j in range(6 if read_pb else 3):
         out[6 + j] = _quantise(out[6 + j], res_p)
 
 

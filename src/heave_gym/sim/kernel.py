@@ -38,7 +38,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from heave_gym.control.servo import resolve_redundancy_trig, servo_opening
+from heave_gym.control.servo import G_PF, resolve_redundancy_trig, servo_opening
 from heave_gym.model._jit import FASTMATH, IEEE_DIVISION, NO_REFCOUNT, flush_tiny
 from heave_gym.model.hydraulics import (
     bristle_rate,
@@ -566,6 +566,35 @@ def _damping_step(x: np.ndarray, column: np.ndarray, split_c: float, tau: float)
         x[S_QD + k] += column[k] * factor
 
 
+# Not inlined: only rigs beyond SPLIT_DAMPING_RATE call it, and the mass matrix it builds would
+# otherwise enlarge every rig's sub-step loop.
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
+def _split_start(
+    p: np.ndarray,
+    x: np.ndarray,
+    trig0: np.ndarray,
+    M: np.ndarray,
+    rhs: np.ndarray,
+    unit: np.ndarray,
+    column: np.ndarray,
+    split_c: float,
+    tau: float,
+) -> None:
+    """The split damping's first half-step at a sub-step's start: ``column`` = M⁻¹ e_3 at the
+    state ``x`` (its angles' sines and cosines in ``trig0``; ``M``, ``rhs`` and ``unit``
+    scratch), then :func:`_damping_step` over ``tau`` s."""
+    s12 = trig0[0] * trig0[3] - trig0[1] * trig0[2]
+    c12 = trig0[1] * trig0[3] + trig0[0] * trig0[2]
+    mass_matrix_and_bias_trig(
+        p, trig0[0], trig0[1], s12, c12, trig0[4], trig0[5], x[2], x[S_QD : S_QD + 4], p[P_G],
+        M, rhs,
+    )  # fmt: skip
+    for k in range(4):
+        unit[k] = 1.0 if k == 2 else 0.0
+    solve_spd4(M, unit, column)
+    _damping_step(x, column, split_c, tau)
+
+
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)
 def _base_motion(
     amp: np.ndarray,
@@ -700,6 +729,8 @@ def _substep_command(
     if sensing:
         sense_push(sense, x)
     saturated = False
+    # the rod-side pressures only feed the pressure feedback: read them when it is on
+    read_pb = gains[G_PF] != 0.0 or gains[G_PF + 1] != 0.0 or gains[G_PF + 2] != 0.0
     if mode == MODE_VALVE:
         for j in range(3):
             u = command[j]
@@ -708,7 +739,9 @@ def _substep_command(
             cmd[j] = min(max(u, -1.0), 1.0)
     else:
         if sensing:
-            inner_measure(p, sense, dt, latencies, filter_gain, key, counter, noise_on, meas)
+            inner_measure(
+                p, sense, dt, latencies, filter_gain, key, counter, noise_on, meas, read_pb
+            )
         else:
             for j in range(3):
                 meas[j] = x[j]
@@ -961,16 +994,7 @@ def _advance_row(
         if split_c > 0.0:
             # Strang splitting: half the exact damping step, RK4, the other half (the column
             # of M⁻¹ at the sub-step's start serves both)
-            s12 = trig0[0] * trig0[3] - trig0[1] * trig0[2]
-            c12 = trig0[1] * trig0[3] + trig0[0] * trig0[2]
-            mass_matrix_and_bias_trig(
-                p, trig0[0], trig0[1], s12, c12, trig0[4], trig0[5], x[2], x[S_QD : S_QD + 4],
-                p[P_G], M, rhs,
-            )  # fmt: skip
-            for k in range(4):
-                unit[k] = 1.0 if k == 2 else 0.0
-            solve_spd4(M, unit, column)
-            _damping_step(x, column, split_c, half)
+            _split_start(p, x, trig0, M, rhs, unit, column, split_c, half)
         if tier == TIER_HYDRAULIC:
             e1 = _hydraulic_rates(
                 p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0, split_c
