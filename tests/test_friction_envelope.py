@@ -33,9 +33,9 @@ CORNERS = envelope_corners()
 
 ALL_HIGH = (
     "the stacked high end (F_C 200 N at F_S/F_C 2.5, v_s 20 mm/s, F_v 4000 N s/m, σ0 3e6 N/m, "
-    "σ1 3000 N s/m, null leakage 0.3 L/min, hysteresis 0.5 %, threshold 0.2 %) measured 4.6x "
-    "of nominal on A (0.84 deg), 2.3x on C (0.216 deg), 2.4x on SeaState (0.249 deg), seeds "
-    "1000-1002: each end alone costs at most 1.6x, and together the seals' breakaway and the "
+    "σ1 3000 N s/m, null leakage 0.3 L/min, hysteresis 0.5 %, threshold 0.2 %) measured 4.3x "
+    "of nominal on A (0.79 deg), 2.1x on C (0.199 deg), 2.4x on SeaState (0.251 deg), seeds "
+    "1000-1002: each end alone costs at most 1.73x, and together the seals' breakaway and the "
     "valve's dead band swallow the LQR's small commands, so the last swing decays on the hinge "
     "damping alone; no limit cycle (docs/model.md §10.4)"
 )
