@@ -7,6 +7,7 @@ Tiny budgets: the kinematic tier, 2 rows, 1 s episodes, 8-unit networks.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -385,6 +386,56 @@ def test_training_progress_in_a_log_and_bad_out(tmp_path: Path, short_scenario: 
     result = subprocess.run([sys.executable, *argv, "--out", str(target)],
                             capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
     assert result.returncode == 2 and "is a file" in result.stderr
+
+
+class _Terminal(io.StringIO):
+    """One terminal that stdout and stderr both write to, as in an interactive shell."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def _screen(text: str) -> list[str]:
+    """The lines a terminal shows for ``text``: a carriage return moves back to the start of
+    the line, later characters overwrite earlier ones (escape sequences dropped)."""
+    lines: list[list[str]] = [[]]
+    column = 0
+    for char in re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", text):
+        if char == "\n":
+            lines.append([])
+            column = 0
+        elif char == "\r":
+            column = 0
+        else:
+            line = lines[-1]
+            line.extend(" " * (column + 1 - len(line)))
+            line[column] = char
+            column += 1
+    return ["".join(line).rstrip() for line in lines]
+
+
+def test_sb3_tables_print_above_the_progress_bar(
+    tmp_path: Path, short_scenario: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the bar on a terminal, SB3's log tables and the evaluation lines never print into
+    the bar's line: each starts on a line of its own, and the bar ends on the last line."""
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stdout", terminal)
+    monkeypatch.setattr(sys, "stderr", terminal)
+    _train("ppo", tmp_path / "run", short_scenario, timesteps=128, eval_freq=64,
+           progress_bar=True, verbose=1)  # fmt: skip
+    monkeypatch.undo()
+    screen = [line for line in _screen(terminal.getvalue()) if line]
+    tables = [line for line in screen if line.startswith("| ") or set(line) == {"-"}]
+    evaluations = [line for line in screen if line.startswith("eval at ")]
+    assert len(tables) >= 8 and len(evaluations) == 2, screen  # SB3's tables were printed
+    bars = [i for i, line in enumerate(screen) if line.startswith("train:")]
+    assert bars, screen
+    for line in screen:  # the bar's line holds the bar alone, no table or evaluation
+        if "train:" in line:
+            assert re.fullmatch(r"train: +\d+%\|[^|]*\| \d+/128 \[[^\]]*\]", line), line
+    # the bar was on the last line when training ended (the final summary follows it)
+    assert bars[-1] >= max(i for i, line in enumerate(screen) if line.startswith(("| ", "eval")))
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes everywhere; permissions cannot fail")

@@ -14,12 +14,14 @@ from pathlib import Path
 
 from heave_gym.benchmark.policies import SCENARIO_OF_ID
 from heave_gym.benchmark.run import DEFAULT_OUT, BenchmarkConfig, run_benchmark
+from heave_gym.envs import MODEL_TIERS
 from heave_gym.evaluation import (
     BUILTIN_POLICIES,
     EVALUATION_SEEDS,
     UsageError,
     pretrained_agents,
 )
+from heave_gym.evaluation.choices import EXECUTORS, policy_choices, scenario_choices
 from heave_gym.evaluation.progress import Progress
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits
 
@@ -28,65 +30,105 @@ __all__ = ["build_parser", "main"]
 DESCRIPTION = "The benchmark: policies × scenarios × seeds, rolled out through gym.make, reported."
 
 
+def _spaced(values: Sequence[object]) -> str:
+    """``values`` as typed on the command line: ``1000 1001 1002``."""
+    return " ".join(str(value) for value in values)
+
+
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    """The options of ``heave-gym benchmark``."""
+    """The options of ``heave-gym benchmark``; every list of choices comes from the registries
+    (:mod:`heave_gym.evaluation.choices`), every help names its default."""
     parser = parser or argparse.ArgumentParser(prog="heave-gym benchmark", description=DESCRIPTION)
     scenarios = list(SCENARIO_OF_ID.values())
-    parser.add_argument("--scenarios", nargs="+", default=scenarios, help=f"of {scenarios}")
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=scenarios,
+        metavar="SCENARIO",
+        help=f"scenarios, of {scenario_choices()} (default: all)",
+    )
     parser.add_argument(
         "--policies",
         nargs="+",
         default=None,
-        help="none, analytic, analytic-nocomp, a shipped agent's name or a model path "
-        "(default: the built-ins and every shipped agent)",
+        metavar="POLICY",
+        help=f"policies: {policy_choices()} (default: the built-ins and every shipped agent)",
     )
     parser.add_argument(
-        "--seeds", nargs="+", type=int, default=list(EVALUATION_SEEDS), help="evaluation seeds"
+        "--seeds",
+        nargs="+",
+        type=int,
+        default=list(EVALUATION_SEEDS),
+        metavar="SEED",
+        help=f"evaluation seeds (default: EVALUATION_SEEDS, {_spaced(EVALUATION_SEEDS)})",
     )
-    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder")
+    parser.add_argument(
+        "--out",
+        default=str(DEFAULT_OUT),
+        help="report folder; a rerun reuses its cells/ and series/ and replaces the report "
+        "and its figures (default: %(default)s)",
+    )
     parser.add_argument(
         "--jobs",
         type=int,
         default=os.cpu_count() or 1,
-        help="local worker processes (default: the CPU count; results do not depend on it)",
+        help="local worker processes (default: the CPU count, here %(default)s; results do not "
+        "depend on it)",
     )
     parser.add_argument(
         "--worker-threads",
         type=int,
         default=1,
-        help="torch/BLAS/numba threads of each worker process (default 1: --jobs processes "
-        "share the cores)",
+        help="torch/BLAS/numba threads of each worker process (default: %(default)s, so that "
+        "--jobs processes share the cores)",
     )
     parser.add_argument(
-        "--model", choices=("hydraulic", "kinematic"), default="hydraulic", help="model tier"
+        "--model",
+        choices=MODEL_TIERS,
+        default=MODEL_TIERS[0],
+        help="model tier (default: %(default)s)",
     )
-    parser.add_argument("--quick", action="store_true", help="one seed only")
+    parser.add_argument("--quick", action="store_true", help="the first seed only (default: all)")
     parser.add_argument(
         "--splits",
         nargs="+",
         default=list(DEFAULT_SPLITS),
-        help=f"robustness splits of configs/splits.yaml, of {list(load_splits())} (default: "
-        "nominal only; each split adds a full set of cells)",
+        metavar="SPLIT",
+        help=f"robustness splits of configs/splits.yaml, of {', '.join(load_splits())} "
+        f"(default: {_spaced(DEFAULT_SPLITS)}; each split adds a full set of cells)",
     )
     parser.add_argument(
         "--video",
         action="store_true",
-        help="a GIF per scenario of the analytic baseline beside the best agent (extra render)",
+        help="a GIF per scenario of the analytic baseline beside the best agent (an extra "
+        "render; default: none)",
     )
-    parser.add_argument("--executor", choices=("local", "ray"), default="local")
-    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default=EXECUTORS[0],
+        help="where the cells run: local worker processes (--jobs) or Ray tasks on the cluster "
+        "at --address (extra distributed) (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address for --executor ray (default: start a local Ray)",
+    )
     parser.add_argument(
         "--training-logs",
         nargs="+",
         type=Path,
         default=[],
+        metavar="RUN",
         help="training run folders (evaluations.json or SB3 progress.csv) to draw learning "
-        "curves from",
+        "curves from (default: none)",
     )
     parser.add_argument(
         "--trust-pickled-agents",
         action="store_true",
-        help="also load a model only unpickling rebuilds (runs code from its file)",
+        help="also load a model only unpickling rebuilds (runs code from its file; default: "
+        "refused)",
     )
     return parser
 

@@ -1,16 +1,17 @@
 """Callbacks of ``heave-gym train``: atomic checkpoints (with a replay buffer file holding only
 the transitions collected), a wall-time limit, periodic evaluation against the analytic
-baseline, and progress lines."""
+baseline, and progress (a bar with SB3's log tables printed above it, or lines in a log)."""
 
 from __future__ import annotations
 
 import json
 import math
 import pickle
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
@@ -28,12 +29,14 @@ from heave_gym.evaluation.progress import Progress
 
 __all__ = [
     "LOGGED_METRICS",
+    "AboveTheBar",
     "AtomicCheckpoint",
     "BaselineEvalCallback",
     "CpuTimeBudget",
     "ProgressCallback",
     "WallTimeLimit",
     "load_replay_buffer",
+    "print_above_bar",
     "save_replay_buffer",
 ]
 
@@ -97,18 +100,57 @@ def load_replay_buffer(model: Any, path: Path) -> None:
     model.replay_buffer = saved
 
 
+class AboveTheBar:
+    """A text stream that writes through ``tqdm.write``: each write clears the progress bars,
+    writes to ``target`` and redraws the bars, so that text printed while a bar runs (SB3's
+    log tables, the evaluation lines) lands above the bar and the bar stays on the last line
+    (with no bar it is a plain write)."""
+
+    def __init__(self, target: IO[str]) -> None:
+        self.target = target
+
+    def write(self, text: str) -> int:
+        from tqdm import tqdm
+
+        if text:
+            tqdm.write(text, file=self.target, end="")
+        return len(text)
+
+    def flush(self) -> None:
+        self.target.flush()
+
+    def isatty(self) -> bool:
+        return bool(getattr(self.target, "isatty", lambda: False)())
+
+
 class ProgressCallback(BaseCallback):
     """Training progress (env steps of ``total``) through :class:`Progress`: a bar on a
-    terminal, a line every few seconds in a log."""
+    terminal, a line every few seconds in a log.
+
+    While the bar runs, SB3's log tables (its logger's ``HumanOutputFormat``, at ``verbose``
+    >= 1) and the evaluation lines of :class:`BaselineEvalCallback` go through
+    :class:`AboveTheBar`, so that they print above the bar instead of into it; the logger's
+    stream is restored when training ends."""
 
     def __init__(self, total: int, initial: int) -> None:
         super().__init__()
         self.total = int(total)
         self.initial = int(initial)
         self.progress: Progress | None = None
+        self.rerouted: list[tuple[Any, IO[str]]] = []  # (output format, its own stream)
 
     def _on_training_start(self) -> None:
         self.progress = Progress(self.total, "train", "steps", initial=self.initial)
+        if self.progress.bar is not None:
+            self._reroute_tables()
+
+    def _reroute_tables(self) -> None:
+        from stable_baselines3.common.logger import HumanOutputFormat
+
+        for output in getattr(self.model.logger, "output_formats", []):
+            if isinstance(output, HumanOutputFormat) and not isinstance(output.file, AboveTheBar):
+                self.rerouted.append((output, output.file))
+                output.file = AboveTheBar(output.file)
 
     def _on_step(self) -> bool:
         if self.progress is not None:
@@ -116,9 +158,21 @@ class ProgressCallback(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
+        for output, stream in self.rerouted:
+            output.file = stream
+        self.rerouted = []
         if self.progress is not None:
             self.progress.close()
             self.progress = None
+
+
+def print_above_bar(text: str) -> None:
+    """Print ``text`` on stdout above any running progress bar (``tqdm.write``; a plain print
+    when none runs)."""
+    from tqdm import tqdm
+
+    tqdm.write(text, file=sys.stdout)
+    sys.stdout.flush()
 
 
 def _remove_others(keep: Path, pattern: str) -> None:
@@ -334,13 +388,12 @@ class BaselineEvalCallback(BaseCallback):
             logger.dump(steps)
         if self.verbose >= 1:
             a, b = record["agent"], record["analytic"]
-            print(
+            print_above_bar(
                 f"eval at {steps} steps, seeds {self.seeds}: agent return {a['episode_return']:.1f}"
                 f", RMS error {a['rms_tool_point_error'] * 1e3:.2f} mm, RMS q4 "
                 f"{a['rms_pendulum_angle_deg']:.2f}° | analytic return "
                 f"{b['episode_return']:.1f}, {b['rms_tool_point_error'] * 1e3:.2f} mm, "
-                f"{b['rms_pendulum_angle_deg']:.2f}°",
-                flush=True,
+                f"{b['rms_pendulum_angle_deg']:.2f}°"
             )
         self.last_result = {
             "timesteps": steps,

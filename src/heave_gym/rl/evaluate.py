@@ -52,6 +52,7 @@ from heave_gym.evaluation import (
     summary_table,
     write_atomic,
 )
+from heave_gym.evaluation.choices import policy_choices, scenario_choices
 from heave_gym.rl.common import (
     OneLineParser,
     jsonable_env_kwargs,
@@ -76,7 +77,7 @@ def env_kwargs_for(
     """
     if "scenario" in overrides:
         raise UsageError(
-            "--env-kwargs scenario=...: choose scenarios with --scenarios (A, B, C, SeaState)"
+            f"--env-kwargs scenario=...: choose scenarios with --scenarios ({scenario_choices()})"
         )
     trained = restore_env_kwargs(metadata.get("env_kwargs"))
     trained.pop("scenario", None)
@@ -91,38 +92,61 @@ def env_kwargs_for(
 
 
 def build_parser(prog: str = "heave-gym evaluate") -> argparse.ArgumentParser:
+    """The options of ``heave-gym evaluate``; every list of choices comes from the registries
+    (:mod:`heave_gym.evaluation.choices`), every help names its default."""
     parser = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help=f"the policy to evaluate: {policy_choices()}")
     parser.add_argument(
-        "policy",
-        help="model .zip or run folder, shipped agent name, analytic, analytic-nocomp or none",
+        "--scenarios",
+        nargs="+",
+        default=None,
+        metavar="SCENARIO",
+        help=f"scenarios, of {scenario_choices()} (default: all)",
     )
     parser.add_argument(
-        "--scenarios", nargs="+", default=None, help="of A B C SeaState (default: all)"
-    )
-    parser.add_argument(
-        "--seeds", nargs="+", type=int, default=list(TRAIN_EVAL_SEEDS), help="episode seeds"
+        "--seeds",
+        nargs="+",
+        type=int,
+        default=list(TRAIN_EVAL_SEEDS),
+        metavar="SEED",
+        help="episode seeds (default: the training evaluation seeds, "
+        f"{' '.join(str(seed) for seed in TRAIN_EVAL_SEEDS)})",
     )
     parser.add_argument(
         "--env-kwargs",
         nargs="*",
         default=[],
         metavar="KEY=VALUE",
-        help="env arguments over the agent's own (e.g. model=kinematic sensor_noise=false)",
+        help="env arguments over the agent's own, values read as YAML (e.g. model=kinematic "
+        "sensor_noise=false; default: none, the agent's metadata.json alone)",
     )
     parser.add_argument(
-        "--out", default=None, help="write the results as JSON (checked before the work)"
+        "--out",
+        default=None,
+        help="write the results as JSON to this file (checked before the work; default: "
+        "print the tables only)",
     )
-    parser.add_argument("--max-steps", type=int, default=None, help="cap each episode's steps")
     parser.add_argument(
-        "--stochastic", action="store_true", help="sample the agent's actions (default: mean)"
+        "--max-steps",
+        type=int,
+        default=None,
+        help="cap each episode's steps (default: the scenario's full episode)",
     )
     parser.add_argument(
-        "--no-baseline", action="store_true", help="do not evaluate the analytic baseline"
+        "--stochastic",
+        action="store_true",
+        help="sample the agent's actions (default: the deterministic mean action)",
+    )
+    parser.add_argument(
+        "--no-baseline",
+        action="store_true",
+        help=f"do not evaluate the {BASELINE} baseline (default: evaluate it beside POLICY)",
     )
     parser.add_argument(
         "--trust-pickled-agents",
         action="store_true",
-        help="also load a model only unpickling rebuilds (runs code from its file)",
+        help="also load a model only unpickling rebuilds (runs code from its file; default: "
+        "refused)",
     )
     return parser
 

@@ -58,6 +58,7 @@ from heave_gym.evaluation import (
     save_atomic,
     write_atomic,
 )
+from heave_gym.evaluation.choices import EXECUTORS
 from heave_gym.rl.callbacks import (
     AtomicCheckpoint,
     BaselineEvalCallback,
@@ -699,83 +700,153 @@ def _read_history(out: Path) -> list[dict[str, Any]]:
 
 # --- the command ----------------------------------------------------------------------------
 def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
+    """The options of ``heave-gym train``; every list of choices comes from the registries
+    (:data:`heave_gym.sb3.ALGORITHMS`, :data:`heave_gym.envs.ENV_IDS`), every help names its
+    default."""
+    from heave_gym.envs import ENV_IDS
+    from heave_gym.sb3 import ALGORITHMS
+
     parser = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", default=None, help="ppo, sac, td3 or tqc")
-    parser.add_argument("--env", default=None, help="env id, e.g. HeaveCrane-ScenarioA-v0")
     parser.add_argument(
-        "--timesteps", type=int, default=None, help="total env steps (default: the config's)"
+        "--algo", default=None, help=f"algorithm, of {', '.join(ALGORITHMS)} (required)"
     )
-    parser.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    parser.add_argument(
+        "--env", default=None, help=f"env id, of {', '.join(ENV_IDS.values())} (required)"
+    )
+    parser.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="total env steps of the run, resumed sessions included (default: the config's "
+        "n_timesteps, the protocol's env-step cap, hours of training: bound the run with "
+        "--cpu-budget)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed; training row i is seeded seed + i (default: 0)",
+    )
     parser.add_argument(
         "--seeds",
         nargs="+",
         type=int,
         default=None,
-        help="train one run per seed, each in its own process (--out gets seed_<s>/ folders)",
+        metavar="SEED",
+        help="train one run per seed, each in its own process (--out gets seed_<s>/ folders; "
+        "default: one run, --seed)",
     )
     parser.add_argument(
-        "--jobs", type=int, default=1, help="runs of --seeds at the same time (default 1)"
+        "--jobs",
+        type=int,
+        default=1,
+        help="runs of --seeds at the same time (default: %(default)s)",
     )
     parser.add_argument(
         "--executor",
-        choices=("local", "ray"),
-        default="local",
-        help="where --seeds runs: local processes, or Ray tasks (extra distributed)",
+        choices=EXECUTORS,
+        default=EXECUTORS[0],
+        help="where --seeds runs: local processes, or Ray tasks (extra distributed) "
+        "(default: %(default)s)",
     )
     parser.add_argument(
-        "--address", default=None, help="Ray cluster address (--executor ray; default: local)"
+        "--address",
+        default=None,
+        help="Ray cluster address for --executor ray (default: start a local Ray)",
     )
     parser.add_argument(
         "--threads",
         type=int,
         default=1,
-        help="torch threads of each run (default 1: parallel runs share the cores)",
+        help="torch threads of each run (default: %(default)s, so that parallel runs share the "
+        "cores)",
     )
     parser.add_argument(
-        "--n-envs", type=int, default=None, help="rows of the batched env (default: config's)"
+        "--n-envs",
+        type=int,
+        default=None,
+        help="rows of the batched env (default: the config's n_envs)",
     )
     parser.add_argument(
         "--env-kwargs",
         nargs="*",
         default=[],
         metavar="KEY=VALUE",
-        help="env arguments, values read as YAML (e.g. action_mode=residual model=kinematic)",
+        help="env arguments, values read as YAML (e.g. action_mode=residual model=kinematic; "
+        "default: none, the env's defaults)",
     )
     parser.add_argument(
-        "--config", type=Path, default=None, help="hyperparameter YAML (configs/agents/<algo>.yaml)"
+        "--config",
+        type=Path,
+        default=None,
+        help="hyperparameter YAML (default: the package's configs/agents/<algo>.yaml)",
     )
     parser.add_argument(
         "--hyperparams",
         nargs="*",
         default=[],
         metavar="KEY=VALUE",
-        help="override hyperparameters, values read as YAML (e.g. learning_rate=1e-4)",
-    )
-    parser.add_argument("--out", type=Path, default=None, help="run folder")
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
-    parser.add_argument(
-        "--eval-freq", type=int, default=DEFAULT_EVAL_FREQ, help="env steps between evaluations"
+        help="override hyperparameters, values read as YAML (e.g. learning_rate=1e-4; "
+        "default: none)",
     )
     parser.add_argument(
-        "--eval-seeds", nargs="+", type=int, default=None, help="evaluation seeds (500..504)"
+        "--out", type=Path, default=None, help="run folder (default: runs/<algo>_<env>_<seed>)"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its latest checkpoint (default: start a new run)",
+    )
+    parser.add_argument(
+        "--eval-freq",
+        type=int,
+        default=DEFAULT_EVAL_FREQ,
+        help="env steps between evaluations, 0: only at the end (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--eval-seeds",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="evaluation seeds (default: TRAIN_EVAL_SEEDS, "
+        f"{' '.join(str(seed) for seed in TRAIN_EVAL_SEEDS)})",
     )
     parser.add_argument(
         "--checkpoint-freq",
         type=int,
         default=DEFAULT_CHECKPOINT_FREQ,
-        help="env steps between checkpoints",
+        help="env steps between checkpoints, 0: only at the end (default: %(default)s)",
     )
     parser.add_argument(
-        "--time-limit", type=float, default=None, help="stop this session after so many seconds"
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="stop this session after so many seconds of wall time; --resume continues "
+        "(default: no limit)",
     )
     parser.add_argument(
         "--cpu-budget",
         type=float,
         default=None,
-        help="stop the run once learning has used so many CPU seconds, over all its sessions",
+        metavar="SECONDS",
+        help="stop the run once learning has used so many CPU seconds, over all its sessions "
+        "(the protocol's budget, docs/protocol.md §2; default: no budget, --timesteps alone)",
     )
-    parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    parser.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (0, 1, 2)")
+    parser.add_argument(
+        "--no-progress-bar",
+        action="store_true",
+        help="no progress bar or progress lines (default: a bar on a terminal, a line every "
+        "few seconds in a log; SB3's tables and the evaluations print above the bar)",
+    )
+    parser.add_argument(
+        "--verbose",
+        type=int,
+        choices=(0, 1, 2),
+        default=1,
+        help="SB3 verbosity: 0 quiet, 1 log tables and evaluations, 2 debug (default: %(default)s)",
+    )
     return parser
 
 
