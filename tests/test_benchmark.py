@@ -17,6 +17,7 @@ import pytest
 
 import heave_gym
 from heave_gym import benchmark
+from heave_gym.benchmark.run import REPORT_MEDIA
 from heave_gym.controllers import AnalyticController
 from heave_gym.evaluation import json_ready
 from heave_gym.metrics import episode_metrics, record_episode
@@ -372,6 +373,35 @@ def test_learning_curves_from_training_logs(tmp_path: Path) -> None:
     benchmark.run_benchmark(config, out, training_logs=[run])
     assert (out / "learning_curves.png").is_file()
     assert "learning_curves.png" in (out / "report.md").read_text()
+
+
+def test_a_rerun_removes_the_figures_it_did_not_write(tmp_path: Path) -> None:
+    """A second run into the same folder leaves only its own figures beside its report (not
+    the first run's scenarios' or learning curves), keeps the reusable cells and series, and
+    keeps files that are not the benchmark's."""
+    run = tmp_path / "run"
+    run.mkdir()
+    rows = ["time/total_timesteps,eval/mean_reward"] + [f"{k * 1000},{k * 1.0}" for k in (1, 2)]
+    (run / "progress.csv").write_text("\n".join(rows) + "\n")
+    out = tmp_path / "out"
+    both = benchmark.BenchmarkConfig(("A", "B"), ("none",), (11,), "kinematic")
+    benchmark.run_benchmark(both, out, training_logs=[run])
+    first = {path.name for path in out.iterdir() if path.suffix in (".png", ".gif")}
+    assert {"series_B.png", "metrics_B.png", "learning_curves.png", "summary.png"} <= first
+    for name in first:  # every figure a run writes is one the cleanup knows
+        assert any(Path(name).match(pattern) for pattern in REPORT_MEDIA), name
+    (out / "notes.png").write_bytes(b"the user's own file")
+    only_a = benchmark.BenchmarkConfig(("A",), ("none",), (11,), "kinematic")
+    benchmark.run_benchmark(only_a, out)
+    figures = {path.name for path in out.iterdir() if path.suffix in (".png", ".gif")}
+    assert figures == {"summary.png", "series_A.png", "metrics_A.png", "notes.png"}
+    report = (out / "report.md").read_text()
+    for name in figures - {"notes.png"}:
+        assert f"]({name})" in report, name  # the folder holds what the report shows
+    assert len(list((out / "cells").glob("*.json"))) == 2  # B's cell kept for reuse
+    again = benchmark.run_benchmark(both, out)
+    assert again["reused"] == 2
+    assert {"series_B.png", "metrics_B.png"} <= {path.name for path in out.iterdir()}
 
 
 def test_bad_training_log_stops_before_rollouts(tmp_path: Path) -> None:

@@ -68,6 +68,7 @@ from heave_gym.metrics import Episode, EpisodeMetrics, episode_metrics, record_e
 
 __all__ = [
     "DEFAULT_OUT",
+    "REPORT_MEDIA",
     "SERIES_KEYS",
     "BenchmarkConfig",
     "BenchmarkError",
@@ -75,6 +76,7 @@ __all__ = [
     "cell_identities",
     "check_cell",
     "env_id_of",
+    "remove_unwritten_media",
     "run_benchmark",
     "run_cell",
     "source_sha256",
@@ -97,6 +99,12 @@ PARENT_POLL = 0.5
 """Seconds between a worker's checks that its parent is alive."""
 STOP_TIMEOUT = 5.0
 """Seconds a stopped worker is given to exit after SIGTERM before it is killed."""
+REPORT_MEDIA = ("summary.png", "series_*.png", "metrics_*.png", "learning_curves.png",
+                "video_*.gif")  # fmt: skip
+"""Names of the figures and videos a run writes at the top of its report folder
+(:mod:`heave_gym.benchmark.plots`, :mod:`heave_gym.benchmark.video`): each run removes those
+it did not write itself, so that the folder holds only what ``report.md`` shows. Other files
+are left alone, and so are ``cells/`` and ``series/``, which later runs reuse."""
 
 
 class BenchmarkError(UsageError):
@@ -678,7 +686,9 @@ def run_benchmark(
     ``worker_threads`` the torch/BLAS/numba threads of each local worker process; ``video``
     adds a GIF per scenario (:mod:`heave_gym.benchmark.video`). Returns the
     results document (also written to ``out/results.json``), whose ``reused`` counts the
-    cells taken from an earlier run.
+    cells taken from an earlier run. The figures and videos an earlier run left in ``out``
+    that this one did not write are removed (:func:`remove_unwritten_media`); ``cells/`` and
+    ``series/`` are kept for the next run to reuse.
     """
     out = Path(out)
     for run in training_logs:
@@ -730,4 +740,17 @@ def run_benchmark(
     if video:
         plots += make_videos(config, first, out)
     write_report(config, results, plots, out)  # report.md and summary.csv
+    remove_unwritten_media(out, plots)
     return results
+
+
+def remove_unwritten_media(out: Path, written: Sequence[str]) -> list[str]:
+    """Remove the figures and videos of :data:`REPORT_MEDIA` in ``out`` that are not in
+    ``written`` (an earlier run's, e.g. ``series_B.png`` after a rerun on scenario A only, or
+    ``learning_curves.png`` after a rerun without ``--training-logs``); the names removed."""
+    keep = set(written)
+    stale = sorted({path.name for pattern in REPORT_MEDIA for path in Path(out).glob(pattern)
+                    if path.is_file() and path.name not in keep})  # fmt: skip
+    for name in stale:
+        (Path(out) / name).unlink(missing_ok=True)
+    return stale
