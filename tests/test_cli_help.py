@@ -113,3 +113,11 @@ def test_benchmark_out_and_jobs_state_their_defaults() -> None:
     assert "reports/latest" in _help("benchmark", "--out")
     assert str(_options("benchmark")["--jobs"].default) in _help("benchmark", "--jobs")
     assert "local" in _help("benchmark", "--executor")
+
+
+def test_heave_gym_help_names_every_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert set(cli.SUMMARIES) == set(cli.COMMANDS) == set(PARSERS)
+    assert cli.main(["--help"]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    for name, summary in cli.SUMMARIES.items():
+        assert f"{name}: {summary}" in printed

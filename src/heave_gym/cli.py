@@ -20,15 +20,29 @@ COMMANDS = {
 }
 """Each command and the module whose ``main(argv)`` runs it."""
 NEEDS_RL = ("train", "evaluate")
+SUMMARIES = {
+    "benchmark": "every policy × scenario × seed, rolled out and reported",
+    "train": "train an SB3 agent (extra rl); bound it with --cpu-budget SECONDS",
+    "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
+}
+"""One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
+options with their defaults."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Dispatch ``heave-gym <command> [options]``; returns the exit code."""
     args = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
-        prog="heave-gym", description="heave_gym: offshore hydraulic crane benchmark"
+        prog="heave-gym",
+        description="heave_gym: offshore hydraulic crane benchmark",
+        epilog="heave-gym COMMAND --help lists the command's options and their defaults.",
     )
-    parser.add_argument("command", choices=list(COMMANDS), help="what to run")
+    parser.add_argument(
+        "command",
+        choices=list(COMMANDS),
+        help="what to run: "
+        + "; ".join(f"{name}: {summary}" for name, summary in SUMMARIES.items()),
+    )
     if not args or args[0] in ("-h", "--help"):
         parser.print_help()
         return 0 if args else 2
