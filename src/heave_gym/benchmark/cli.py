@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from heave_gym.benchmark.policies import SCENARIO_OF_ID
-from heave_gym.benchmark.run import DEFAULT_OUT, BenchmarkConfig, run_benchmark
+from heave_gym.benchmark.run import DEFAULT_MODEL, DEFAULT_OUT, BenchmarkConfig, run_benchmark
 from heave_gym.envs import MODEL_TIERS
 from heave_gym.evaluation import (
     BUILTIN_POLICIES,
@@ -85,7 +85,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument(
         "--model",
         choices=MODEL_TIERS,
-        default=MODEL_TIERS[0],
+        default=DEFAULT_MODEL,
         help="model tier (default: %(default)s)",
     )
     parser.add_argument("--quick", action="store_true", help="the first seed only (default: all)")
