@@ -215,13 +215,33 @@ def test_text_is_skipped_without_fonts(
     monkeypatch.setattr(pygame.font, "Font", broken_font)
     frame = _frame(renderer, time=3.0)
     assert _colours(frame) >= 8
-    assert renderer._font_failed
+    assert renderer._canvas._font_failed
 
 
 def test_missing_pygame_raises_dependency_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "pygame", None)  # makes `import pygame` fail
-    with pytest.raises(gym.error.DependencyNotInstalled, match=r"heave_gym\[render\]"):
-        CraneRenderer(RIG, "rgb_array", METADATA)
+    for mode, canvas in (("human", None), ("rgb_array", "pygame")):
+        with pytest.raises(gym.error.DependencyNotInstalled, match=r"heave_gym\[render\]"):
+            CraneRenderer(RIG, mode, METADATA, canvas=canvas)
+    assert CraneRenderer(RIG, "rgb_array", METADATA).canvas_kind == "array"  # no pygame needed
+
+
+def test_the_array_canvas_draws_the_scene_where_pygame_does() -> None:
+    """Both canvases draw one scene: the same pixels carry the payload, the boom and the sky."""
+    frames = {}
+    for canvas in ("pygame", "array"):
+        r = CraneRenderer(RIG, "rgb_array", METADATA, canvas=canvas)
+        frames[canvas] = _frame(r, q4=0.3)
+    probe = CraneRenderer(RIG, "rgb_array", METADATA, canvas="array")
+    g = probe.geometry((*START, 0.3), 0.0)
+    mid_boom = tuple(0.5 * (a + b) for a, b in zip(g["joint1"], g["joint2"], strict=True))
+    for point, colour in ((g["payload"], rendering.PAYLOAD), (mid_boom, rendering.BOOM)):
+        x, y = probe.to_screen(*point)
+        for canvas, frame in frames.items():
+            assert tuple(frame[y, x]) == colour, (canvas, point)
+    # away from the edges (anti-aliasing, the status line) the two agree almost everywhere
+    same = np.all(frames["pygame"][40:] == frames["array"][40:], axis=-1)
+    assert same.mean() > 0.97, same.mean()
 
 
 def test_bad_render_mode() -> None:

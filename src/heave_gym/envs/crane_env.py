@@ -13,7 +13,7 @@ from gymnasium.error import ResetNeeded
 
 from heave_gym.envs import layouts
 from heave_gym.envs.config import EnvConfig, config_from
-from heave_gym.envs.rendering import TRACE_LENGTH
+from heave_gym.envs.rendering import TRACE_LENGTH, render_modes
 from heave_gym.envs.scenarios import Scenario
 from heave_gym.envs.task import OBSERVATION_BOUND, CraneTask
 from heave_gym.model.layout import P_LC
@@ -39,7 +39,8 @@ def observation_table(task: CraneTask) -> str:
 class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
     """Set below from ``_DOC`` and the tables of :mod:`heave_gym.envs.layouts`."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    # "human" needs pygame (extra render); "rgb_array" draws with NumPy when pygame is absent
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": render_modes(), "render_fps": 50}
 
     def __init__(
         self,
@@ -227,7 +228,8 @@ with ``config`` an ``EnvConfig`` or a scenario; every setting is a field of
 * ``reward_weights``: a ``RewardWeights`` or a mapping of its fields.
 * ``max_pendulum_angle``, ``max_tool_point_error``, ``cost_pendulum_angle``: rad, m, rad.
 * ``max_episode_steps``: an earlier truncation (steps).
-* ``render_mode``: ``"human"`` or ``"rgb_array"`` (pygame).
+* ``render_mode``: ``"human"`` (a pygame window, extra ``render``) or ``"rgb_array"`` (pygame
+  when installed, else a NumPy rasteriser without the status line).
 
 An unknown argument raises ``TypeError`` listing the valid ones; a bad value ``ValueError``
 naming it. Stepping before ``reset()``, after the episode ended (terminated or truncated)
