@@ -606,3 +606,22 @@ def test_workers_start_with_the_thread_count(monkeypatch: pytest.MonkeyPatch) ->
         seen = pool.map(os.getenv, benchmark.run.THREAD_VARIABLES)
     assert seen == ["1"] * len(benchmark.run.THREAD_VARIABLES)
     assert os.environ["OMP_NUM_THREADS"] == "4" and "NUMBA_NUM_THREADS" not in os.environ
+
+
+def test_the_parent_compiles_before_the_workers_start(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With workers (--jobs > 1 or Ray), one env is stepped in the parent first, so that a
+    fresh install compiles the kernels once and the workers load them from the cache."""
+    from heave_gym.benchmark import run as runner
+
+    order: list[str] = []
+    monkeypatch.setattr(runner, "_compile_once", lambda cell: order.append(f"compile {cell.key}"))
+    monkeypatch.setattr(runner, "_pooled", lambda jobs, n, threads: order.append("pool") or [])
+    cell = benchmark.Cell("none", "A", 1000)
+    runner._execute([(cell, "", False, {})], 2, "local", None, 1)
+    assert order == [f"compile {cell.key}", "pool"]
+    order.clear()
+    list(runner._execute([], 2, "local", None, 1))  # nothing to run: nothing compiled
+    assert order == []
+    monkeypatch.setattr(runner, "_run_cell_job", lambda args: {})
+    list(runner._execute([(cell, "", False, {})], 1, "local", None, 1))  # one process: no need
+    assert order == []

@@ -600,6 +600,8 @@ def _execute(
 ) -> Iterable[tuple[Cell, dict[str, Any]]]:
     if not jobs_args:
         return []
+    if executor == "ray" or jobs > 1:
+        _compile_once(jobs_args[0][0])
     if executor == "ray":
         try:
             import ray
@@ -617,6 +619,23 @@ def _execute(
     if jobs <= 1:
         return ((args[0], _run_cell_job(args)) for args in jobs_args)
     return _pooled(jobs_args, jobs, threads)
+
+
+def _compile_once(cell: Cell) -> None:
+    """Step one env of ``cell`` here, before any worker starts: on a fresh install this
+    compiles the physics kernels once (numba caches them on disk), and every worker then loads
+    them, instead of each worker compiling the same functions at once (issue 29: a cold main
+    job sat minutes at "0 cells" while two workers compiled side by side). Warm, it costs one
+    step."""
+    import gymnasium as gym
+    import numpy as np
+
+    env = gym.make(env_id_of(cell.scenario), **cell.env_kwargs)
+    try:
+        env.reset(seed=0)
+        env.step(np.zeros(env.action_space.shape, dtype=env.action_space.dtype))
+    finally:
+        env.close()
 
 
 # --- the run --------------------------------------------------------------------------------
