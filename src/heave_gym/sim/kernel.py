@@ -247,9 +247,12 @@ def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.nda
     trig[4], trig[5] = _rotate(trig0[4], trig0[5], x[3], xs[3])
 
 
-# Inlined into _advance_row, as are the other per-sub-step functions: a call passes each of its
-# arrays as seven words and spills the caller's registers, about 5 % of a control step.
-@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT, **IEEE_DIVISION)
+# Not inlined into _advance_row by numba (inline="always" copies its IR into each of RK4's four
+# stages): a call passes each array as seven words and spills the caller's registers, a few %
+# of a control step, but the inlined copies made the first compile of a fresh install take
+# about four times as long (docs/speed.md, "Cold start"). The small per-sub-step helpers stay
+# inlined.
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
 def _hydraulic_rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -394,7 +397,7 @@ def _kinematic_actuators(
     return power
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # not inlined: see _hydraulic_rates
 def _kinematic_rates(
     p: np.ndarray,
     x: np.ndarray,
