@@ -6,7 +6,7 @@ TD3 and TQC: one block per registered heave_gym env id, the ``default:`` block m
 ``rl_zoo3.train --conf-file``:
 
     python -m rl_zoo3.train --algo sac --env HeaveCrane-ScenarioC-v0 --gym-packages heave_gym \\
-        --conf-file src/heave_gym/configs/agents/zoo/sac.yml
+        --conf-file configs/agents/zoo/sac.yml
 
 The files are plain YAML (mappings, numbers, strings; no Python code strings for the zoo to
 ``eval``). What the zoo cannot take as plain YAML is dropped and named in the file's header:
@@ -39,7 +39,7 @@ __all__ = ["ALGORITHMS", "COMMAND", "DEFAULT_OUT", "main", "render", "write_all"
 ROOT = Path(__file__).resolve().parents[1]
 ALGORITHMS = ("ppo", "sac", "td3", "tqc")
 COMMAND = "python agents/make_zoo_configs.py"
-DEFAULT_SOURCES = ROOT / "src" / "heave_gym" / "configs" / "agents"
+DEFAULT_SOURCES = ROOT / "configs" / "agents"
 DEFAULT_OUT = DEFAULT_SOURCES / "zoo"
 DROPPED_POLICY_KWARGS = {
     "activation_fn": "rl_zoo3 passes a policy_kwargs mapping to SB3 as it is, and SB3 needs a "
@@ -108,7 +108,7 @@ def render(algo: str, sources: Path = DEFAULT_SOURCES) -> str:
         "# file is out of date). rl-baselines3-zoo hyperparameters for heave_gym: one block per",
         "# env id, the default block merged in; plain YAML (no code strings). Train with",
         f"#   python -m rl_zoo3.train --algo {algo} --env HeaveCrane-ScenarioC-v0 \\",
-        f"#       --gym-packages heave_gym --conf-file src/heave_gym/configs/agents/zoo/{algo}.yml",
+        f"#       --gym-packages heave_gym --conf-file configs/agents/zoo/{algo}.yml",
     ]
     for (key, value), env_ids in sorted(dropped.items()):
         where = "every env id" if len(env_ids) == len(ENV_IDS) else ", ".join(env_ids)

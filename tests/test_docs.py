@@ -27,6 +27,7 @@ SCANNED = (
     "agents",
     "baselines",
     "benchmarks",
+    "configs",
     "docs",
     "src",
     "tests",

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 
-import heave_gym
+import heave_gym  # noqa: F401  (registers the ids)
 from heave_gym.envs import (
     DEFAULT_RANDOMIZATION,
     EnvConfig,
@@ -46,7 +46,7 @@ from heave_gym.model.layout import (
     lugre_index,
     valve_index,
 )
-from heave_gym.params import load_rig
+from heave_gym.params import config_dir, load_rig
 
 ENV_ID = "HeaveCrane-ScenarioA-v0"
 
@@ -291,7 +291,7 @@ def test_sb3_step_before_reset_raises_reset_needed() -> None:
 
 # --- scenario validation -----------------------------------------------------------------------
 def test_nan_in_a_scenario_yaml_is_refused_with_the_field(tmp_path: Path) -> None:
-    text = (Path(heave_gym.__file__).parent / "configs" / "scenarios" / "A.yaml").read_text()
+    text = (config_dir() / "scenarios" / "A.yaml").read_text()
     path = tmp_path / "nan.yaml"
     path.write_text(text.replace("start: [1.0, 1.0]", "start: [.nan, 1.0]"))
     with pytest.raises(ValueError, match=r"reference\.start\.0 = nan: expected a finite number"):

@@ -26,7 +26,7 @@ from heave_gym.rl.hyperparameters import load_hyperparameters
 from heave_gym.sb3 import algorithm_class
 
 ROOT = Path(__file__).resolve().parents[1]
-ZOO = ROOT / "src" / "heave_gym" / "configs" / "agents" / "zoo"
+ZOO = ROOT / "configs" / "agents" / "zoo"
 ALGORITHMS = make_zoo_configs.ALGORITHMS
 CODE = re.compile(r"[()]|\bnn\.|\blambda\b|\bimport\b|__")
 """What a string the zoo might ``eval`` would contain: calls, ``nn.X``, lambdas, imports."""
@@ -61,7 +61,7 @@ def test_zoo_configs_are_up_to_date(tmp_path: Path) -> None:
 @pytest.mark.parametrize("algo", ALGORITHMS)
 def test_zoo_config_is_plain_yaml_with_our_hyperparameters(algo: str) -> None:
     text = (ZOO / f"{algo}.yml").read_text()
-    assert text.startswith("# GENERATED from src/heave_gym/configs/agents/") and "!!" not in text
+    assert text.startswith("# GENERATED from configs/agents/") and "!!" not in text
     data = yaml.safe_load(text)
     assert isinstance(data, dict) and list(data) == list(ENV_IDS)  # one block per env id
     accepted = set(inspect.signature(algorithm_class(algo).__init__).parameters) | {

@@ -514,9 +514,18 @@ class AnalyticParams(_Frozen):
 
 
 def config_dir() -> Path:
-    """The folder holding ``rig/``, ``scenarios/``, ``controllers/`` and ``agents/`` YAML configs
-    (package data ``heave_gym/configs``, the same in a wheel and in a source checkout)."""
-    return Path(str(resources.files("heave_gym") / "configs"))
+    """The folder holding ``rig/``, ``scenarios/``, ``controllers/``, ``agents/`` and
+    ``splits.yaml``: the checkout's top-level ``configs/`` (the source of truth, what a user
+    edits), which the wheel ships as package data ``heave_gym/configs``."""
+    packaged = Path(str(resources.files("heave_gym") / "configs"))
+    if packaged.is_dir():  # an installed wheel
+        return packaged
+    checkout = Path(__file__).resolve().parents[2] / "configs"  # src/heave_gym/params.py
+    if checkout.is_dir():  # a source checkout (an editable install)
+        return checkout
+    raise FileNotFoundError(
+        f"heave_gym's configs: neither {packaged} (a wheel) nor {checkout} (a checkout) exists"
+    )
 
 
 class _YamlLoader(yaml.SafeLoader):

@@ -1,9 +1,9 @@
-# GENERATED from src/heave_gym/configs/agents/ppo.yaml by `python agents/make_zoo_configs.py`;
+# GENERATED from configs/agents/ppo.yaml by `python agents/make_zoo_configs.py`;
 # do not edit: edit that file and regenerate (tests/test_rl_zoo.py fails while this
 # file is out of date). rl-baselines3-zoo hyperparameters for heave_gym: one block per
 # env id, the default block merged in; plain YAML (no code strings). Train with
 #   python -m rl_zoo3.train --algo ppo --env HeaveCrane-ScenarioC-v0 \
-#       --gym-packages heave_gym --conf-file src/heave_gym/configs/agents/zoo/ppo.yml
+#       --gym-packages heave_gym --conf-file configs/agents/zoo/ppo.yml
 # Dropped policy_kwargs.activation_fn: 'ReLU' (every env id): rl_zoo3 passes a policy_kwargs mapping
 #   to SB3 as it is, and SB3 needs a torch.nn class, which only a Python code string could give; the
 #   zoo trains with SB3's default activation instead (Tanh for PPO's MlpPolicy) unless it is given

@@ -1,9 +1,9 @@
-# GENERATED from src/heave_gym/configs/agents/tqc.yaml by `python agents/make_zoo_configs.py`;
+# GENERATED from configs/agents/tqc.yaml by `python agents/make_zoo_configs.py`;
 # do not edit: edit that file and regenerate (tests/test_rl_zoo.py fails while this
 # file is out of date). rl-baselines3-zoo hyperparameters for heave_gym: one block per
 # env id, the default block merged in; plain YAML (no code strings). Train with
 #   python -m rl_zoo3.train --algo tqc --env HeaveCrane-ScenarioC-v0 \
-#       --gym-packages heave_gym --conf-file src/heave_gym/configs/agents/zoo/tqc.yml
+#       --gym-packages heave_gym --conf-file configs/agents/zoo/tqc.yml
 
 HeaveCrane-ScenarioA-v0:
   batch_size: 256

@@ -24,10 +24,11 @@ from typing import Any
 import yaml
 
 from heave_gym.envs.randomization import DEFAULT_RANDOMIZATION
+from heave_gym.params import config_dir
 
 __all__ = ["DEFAULT_SPLITS", "SPLITS_FILE", "Split", "load_splits", "split_env_kwargs"]
 
-SPLITS_FILE = Path(__file__).resolve().parent.parent / "configs" / "splits.yaml"
+SPLITS_FILE = config_dir() / "splits.yaml"
 DEFAULT_SPLITS = ("nominal",)
 """What ``heave-gym benchmark`` evaluates without ``--splits`` (keeps the main job's cost)."""
 
