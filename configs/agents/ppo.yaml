@@ -8,7 +8,8 @@
 # zoo's pybullet-defaults for continuous control with smooth actuators), adapted:
 # - gSDE exploration (use_sde, sde_sample_freq 4) kept: its noise is held for 4 steps
 #   (80 ms at 50 Hz) instead of being white at the control rate, which a hydraulic crane with an
-#   ≈ 11 Hz oil-spring mode and an action-rate penalty in the reward tolerates better.
+#   ≈ 7 Hz oil-spring mode (the boom's, 7.4 Hz measured) and an action-rate penalty in the
+#   reward tolerate better.
 # - normalize: the zoo normalises observations and rewards; here only rewards
 #   (norm_obs false): the env scales every observation to about [-1, 1] already, and an agent
 #   that needs observation statistics could not be evaluated or benchmarked from model.zip.

@@ -3,7 +3,9 @@
 A split is env arguments laid over a policy's own (an agent's training settings), with extra
 arguments per scenario: ``nominal`` (the nominal rig), ``randomized`` (``randomize=True``,
 :data:`heave_gym.envs.randomization.DEFAULT_RANDOMIZATION`) and ``ood`` (out of distribution:
-a heavier payload, longer latencies and, on SeaState, a higher sea state).
+a heavier payload, longer latencies and, on SeaState, Hs drawn from 0.4-0.6 m, which the
+scenario scales into the platform's ±0.30 m stroke: a steeper sea, not a higher heave), and the
+friction envelope's two ends ``friction-low`` and ``friction-high`` (docs/model.md §10.4).
 
 A split changes the *plant*, never the controllers' design model: its ``plant`` values
 (``{rig parameter path: value}``) become point ranges of the env's randomisation, so the task's
