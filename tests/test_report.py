@@ -45,7 +45,10 @@ def _decimals(number: str) -> int:
 
 
 def _significant_digits(number: str) -> int:
-    return len(number.replace("-", "").replace(".", "").lstrip("0"))
+    digits = number.replace("-", "")
+    if "." not in digits:  # an integer's trailing zeros only place it (690 ± is 6.9e2 ±)
+        digits = digits.rstrip("0") or "0"
+    return len(digits.replace(".", "").lstrip("0"))
 
 
 def test_report_has_every_section_in_order(run: tuple[Path, dict[str, Any]]) -> None:

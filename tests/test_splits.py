@@ -58,7 +58,8 @@ def test_benchmark_runs_every_policy_on_every_split(tmp_path: Path) -> None:
                                        ("nominal", "ood"))  # fmt: skip
     results = benchmark.run_benchmark(config, tmp_path, command=["test"])
     names = sorted(p.stem for p in (tmp_path / "cells").glob("*.json"))
-    assert names == sorted(f"{p}__A__{s}{suffix}" for p in ("none", "analytic")
+    # the tier follows the split in a cell's name (a kinematic run keeps its own cells)
+    assert names == sorted(f"{p}__A__{s}{suffix}__kinematic" for p in ("none", "analytic")
                            for s in (11, 12) for suffix in ("", "__ood"))  # fmt: skip
     ood = json.loads((tmp_path / "cells" / "analytic__A__11__ood.json").read_text())
     nominal = json.loads((tmp_path / "cells" / "analytic__A__11.json").read_text())
