@@ -23,6 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 
 __all__ = [
+    "PLATFORM_MOTIONS",
     "SATURATION_THRESHOLD",
     "SETTLING_BAND",
     "Episode",
@@ -38,6 +39,10 @@ __all__ = [
 
 SETTLING_BAND = math.radians(2.0)
 """Half-width (rad) of the band |q4| ≤ 2° the payload settles into."""
+
+PLATFORM_MOTIONS = ("platform_heave", "platform_surge", "platform_pitch")
+"""The platform's motions an :class:`Episode` keeps when the env's info reports them (the
+env's truth fields: heave z and surge x in m, pitch θ in rad)."""
 
 SATURATION_THRESHOLD = 0.999
 """|spool position| at or above which a valve counts as saturated (-)."""
@@ -133,8 +138,9 @@ class Episode:
     valve_saturation, joint_stop : (T,) ndarray or None
         ``info["cost_terms"]`` flags (1 when a spool command saturated, or a cylinder touched
         an end stop, during the step), when the env reports them.
-    platform_heave : (T,) ndarray or None
-        Platform heave z after each step (m), when the env reports it.
+    platform_heave, platform_surge, platform_pitch : (T,) ndarray or None
+        Platform heave z (m), surge x (m) and pitch θ (rad) after each step, when the env
+        reports them.
     terminated, truncated : bool
         How the episode ended.
     context : EpisodeContext
@@ -157,6 +163,8 @@ class Episode:
     valve_saturation: np.ndarray | None = None
     joint_stop: np.ndarray | None = None
     platform_heave: np.ndarray | None = None
+    platform_surge: np.ndarray | None = None
+    platform_pitch: np.ndarray | None = None
     terminated: bool = False
     truncated: bool = False
     context: EpisodeContext = EpisodeContext()
@@ -187,7 +195,7 @@ class Episode:
             raise ValueError(
                 f"Episode.action of shape {np.shape(self.action)}: expected ({steps}, n_act)"
             )
-        for name in ("valve_saturation", "joint_stop", "platform_heave"):
+        for name in ("valve_saturation", "joint_stop", *PLATFORM_MOTIONS):
             value = getattr(self, name)
             if value is not None and np.shape(value) != (steps,):
                 raise ValueError(
@@ -247,9 +255,10 @@ class Episode:
             joint_limits=np.asarray(joint_limits, dtype=np.float64),
             valve_saturation=cost_term("valve_saturation"),
             joint_stop=cost_term("joint_stop"),
-            platform_heave=(
-                column("platform_heave") if all("platform_heave" in i for i in infos) else None
-            ),
+            **{
+                name: column(name) if all(name in i for i in infos) else None
+                for name in PLATFORM_MOTIONS
+            },
             terminated=bool(terminated),
             truncated=bool(truncated),
             context=context if context is not None else EpisodeContext(),

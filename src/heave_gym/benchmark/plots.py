@@ -1,14 +1,20 @@
 """The benchmark's figures (PNG files written atomically), each titled, with labelled axes and
-units, and its intervals named:
+units, and its intervals named. A policy's training runs (``sac_A_s0..s2``,
+:func:`heave_gym.benchmark.summary.run_groups`) are one policy: one row of a point chart
+(IQM over runs × seeds with its stratified-bootstrap percentile interval, which never leaves
+the support of a non-negative quantity) and one colour, each run its own line style and
+marker in the time series. The references keep their colours in every figure
+(:data:`REFERENCE_COLOURS`).
 
-* ``summary.png``: per scenario the ratio of its primary metric to the analytic baseline's per
-  policy (log axis, IQM with its bootstrap interval, lower is better) beside the normalised
-  score (0 = zero action, 1 = analytic baseline) with 95 % intervals;
+* ``summary.png``: per scenario the ratio of its primary metric to the analytic baseline's
+  per policy (log axis, lower is better) beside the primary metric itself; without the
+  baseline (a ``--quick`` run of agents only) the primary metric alone;
 * ``series_<scenario>.png``: the first seed's time series, x and y of the tool point in
   separate panels against the reference, the payload angle q4 with the ±2° settling band, the
-  three valve spools, and the platform heave once (when the platform moves);
+  three valve spools, and the platform's heave, surge and pitch where they move; the legend
+  outside the panels, the agents drawn thin under the references;
 * ``metrics_<scenario>.png``: every metric of that scenario's policies as point charts with
-  95 % intervals (settling: median and the seeds' range), on a log axis where a metric spans
+  95 % intervals (settling: median and the range), on a log axis where a metric spans
   decades; one panel per metric, so returns of different episode lengths never share an axis;
 * ``learning_curves.png``: per policy the evaluation return over its training seeds (mean
   and range) against env steps and against wall time, with the analytic baseline's line.
@@ -19,6 +25,7 @@ from __future__ import annotations
 import io
 import math
 import sys
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,18 +34,17 @@ import numpy as np
 
 from heave_gym.benchmark.logs import read_progress
 from heave_gym.benchmark.summary import (
+    INTERVAL_MEANING,
+    ORACLE,
     RATIO_MEANING,
-    SCORE_MEANING,
     ZERO_ACTION,
-    Statistic,
+    GroupStatistic,
+    group_metric,
+    group_ratio,
     metric_info,
-    normalised_scores,
     primary_metrics,
-    ratio_aggregate,
-    ratio_scores,
     run_groups,
     scenario_metrics,
-    scenario_statistics,
 )
 from heave_gym.evaluation import BASELINE, write_atomic
 from heave_gym.metrics import SETTLING_BAND
@@ -48,6 +54,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LEARNING_CURVES",
+    "REFERENCE_COLOURS",
     "PolicyStyles",
     "learning_curves",
     "make_plots",
@@ -56,13 +63,31 @@ __all__ = [
 
 SPOOLS = ("boom", "knuckle", "telescope")
 """The three valves, in the order of the series' ``valve`` columns."""
-LINE_STYLES = ("-", "--", "-.", (0, (3, 1, 1, 1)), (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
-"""Dash patterns cycled with the colours, so overlapping curves stay distinguishable (the
-reference is dotted black)."""
+REFERENCE_COLOURS = {
+    ZERO_ACTION: "#8c8c8c",
+    "analytic-nocomp": "#e6a000",
+    BASELINE: "#000000",
+    "lqr-kf": "#7b3fa0",
+    ORACLE: "#009e73",
+}
+"""The built-in references' colours, the same in every figure (grey: does nothing; black:
+the paper's controller, the baseline)."""
+FAMILY_COLOURS = ("#1f77b4", "#d62728", "#17becf", "#e377c2", "#8c564b", "#bcbd22",
+                  "#aec7e8", "#ff9896", "#393b79", "#843c39", "#637939", "#c49c94")  # fmt: skip
+"""The colours of the other policies (agent families), in order of appearance; none is close
+to a reference's. Beyond these, hues spread by the golden ratio."""
+RUN_LINE_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
+"""Line styles of a policy's training runs (run k: the k-th), in the time series."""
+RUN_MARKERS = ("o", "s", "^", "D", "v", "P")
+"""Markers of a policy's training runs, on the time series' lines."""
+REFERENCE_TRACE = {"color": "#555555", "lw": 1.2, "ls": (0, (1, 1.5))}
+"""The tool point's reference trajectory in the time series (dotted)."""
 LABEL_CHARACTERS = 24
 """Longest policy label in a figure."""
 DECADES_FOR_LOG = 30.0
 """A metric whose values span at least this ratio is drawn on a log axis."""
+TITLE_CHARACTERS = 120
+"""A figure title is wrapped to lines of at most this many characters."""
 
 
 def cell_key(policy: str, scenario: str, seed: int, model: str = "hydraulic") -> str:
@@ -81,22 +106,44 @@ def short_name(policy: str) -> str:
 
 
 class PolicyStyles:
-    """One colour and dash pattern per policy, the same in every figure of a report."""
+    """One colour per policy (family of training runs) and one line style and marker per run,
+    the same in every figure of a report; the references in :data:`REFERENCE_COLOURS`."""
 
     def __init__(self, policies: Sequence[str]) -> None:
-        import matplotlib
+        self._groups = run_groups(policies)
+        self._colour: dict[str, str] = {}
+        others = iter(FAMILY_COLOURS)
+        for group in self._groups:
+            if group in REFERENCE_COLOURS:
+                self._colour[group] = REFERENCE_COLOURS[group]
+            else:
+                self._colour[group] = next(others, None) or _spread_hue(len(self._colour))
+        self._run = {run: (group, k) for group, runs in self._groups.items()
+                     for k, run in enumerate(runs)}  # fmt: skip
 
-        colours = matplotlib.colormaps["tab10"].colors
-        self._style = {
-            policy: {
-                "color": colours[k % len(colours)],
-                "linestyle": LINE_STYLES[k % len(LINE_STYLES)],
-            }
-            for k, policy in enumerate(policies)
-        }
+    @property
+    def groups(self) -> dict[str, list[str]]:
+        """The policies grouped into the runs of one policy (:func:`run_groups`)."""
+        return {group: list(runs) for group, runs in self._groups.items()}
 
-    def __call__(self, policy: str) -> dict[str, Any]:
-        return dict(self._style[policy])
+    def colour(self, name: str) -> str:
+        """The colour of a policy (a group) or of one of its runs."""
+        return self._colour[self._run[name][0] if name in self._run else name]
+
+    def __call__(self, name: str) -> dict[str, Any]:
+        """Colour, line style and marker of a run (or of a group: its first run's)."""
+        group, k = self._run.get(name, (name, 0))
+        return {"color": self._colour[group],
+                "linestyle": RUN_LINE_STYLES[k % len(RUN_LINE_STYLES)],
+                "marker": RUN_MARKERS[k % len(RUN_MARKERS)]}  # fmt: skip
+
+
+def _spread_hue(k: int) -> str:
+    """The k-th colour beyond :data:`FAMILY_COLOURS`: hues a golden ratio apart."""
+    import colorsys
+
+    red, green, blue = colorsys.hsv_to_rgb((0.13 + 0.618034 * k) % 1.0, 0.75, 0.8)
+    return f"#{round(red * 255):02x}{round(green * 255):02x}{round(blue * 255):02x}"
 
 
 def _pyplot() -> Any:
@@ -108,6 +155,12 @@ def _pyplot() -> Any:
     except ImportError:
         return None
     return plt
+
+
+def _title(fig: Any, text: str, size: float = 10) -> None:
+    """The figure's title, wrapped so it is never clipped (constrained layout keeps it clear of
+    the panels)."""
+    fig.suptitle(textwrap.fill(text, TITLE_CHARACTERS), fontsize=size)
 
 
 def make_plots(config: BenchmarkConfig, records: list[dict[str, Any]], out: Path) -> list[str]:
@@ -135,63 +188,77 @@ def make_plots(config: BenchmarkConfig, records: list[dict[str, Any]], out: Path
 
 def _point_chart(
     axis: Any,
-    policies: Sequence[str],
-    centres: Sequence[float],
-    errors: Sequence[tuple[float, float] | None],
+    names: Sequence[str],
+    stats: Sequence[GroupStatistic],
     styles: PolicyStyles,
 ) -> None:
-    """Horizontal point chart: one row per policy (top to bottom), error bars from
-    ``errors`` (lower, upper offsets) where given; an infinite centre is drawn as "∞" at the
-    axis' right end."""
-    rows = np.arange(len(policies))[::-1]
-    for row, policy, centre, error in zip(rows, policies, centres, errors, strict=True):
-        colour = styles(policy)["color"]
-        if not math.isfinite(centre):
-            axis.annotate(
-                "∞",
-                (1.0, row),
-                xycoords=("axes fraction", "data"),
-                ha="right",
-                va="center",
-                color=colour,
-                fontsize=12,
-                fontweight="bold",
-            )
+    """Horizontal point chart: one row per policy (top to bottom), the point at the centre and
+    the bar from ``low`` to ``high`` (none without an interval); an infinite centre is drawn
+    as "∞" at the axis' right end."""
+    rows = np.arange(len(names))[::-1]
+    for row, name, stat in zip(rows, names, stats, strict=True):
+        colour = styles.colour(name)
+        if not math.isfinite(stat.centre):
+            axis.annotate("∞", (1.0, row), xycoords=("axes fraction", "data"), ha="right",
+                          va="center", color=colour, fontsize=12, fontweight="bold")  # fmt: skip
             continue
-        xerr = None if error is None else np.array([[error[0]], [error[1]]])
-        axis.errorbar([centre], [row], xerr=xerr, fmt="o", color=colour, capsize=4, ms=6)
-    axis.set_yticks(rows, [short_name(p) for p in policies])
-    axis.set_ylim(-0.6, len(policies) - 0.4)
+        xerr = None
+        if math.isfinite(stat.high) and stat.high > stat.low:
+            xerr = np.array([[stat.centre - stat.low], [stat.high - stat.centre]])
+        axis.errorbar([stat.centre], [row], xerr=xerr, fmt="o", color=colour, capsize=4, ms=6)
+    axis.set_yticks(rows, [short_name(n) for n in names])
+    axis.set_ylim(-0.6, len(names) - 0.4)
     axis.grid(axis="x", alpha=0.3)
 
 
-def _scale_axis(
-    axis: Any, centres: Sequence[float], errors: Sequence[tuple[float, float] | None]
-) -> str:
-    """Log x axis when the finite centres span decades (symmetric log if some are ≤ 0), with
-    limits from the centres and the interval ends (an interval reaching below zero is cut at
-    the left edge of a log axis); returns the scale chosen."""
-    finite = np.array([c for c in centres if math.isfinite(c)])
-    nonzero = np.abs(finite[finite != 0])
+def _scale_axis(axis: Any, stats: Sequence[GroupStatistic]) -> str:
+    """Log x axis when the finite values span decades (symmetric log from 0 if some are 0,
+    its linear part one decade wide; linear if some are negative), with limits from the
+    centres and the interval ends; returns the scale chosen."""
+    values = np.array([v for s in stats for v in (s.centre, s.low, s.high) if math.isfinite(v)])
+    if values.size == 0 or (values < 0).any():
+        return "linear"
+    nonzero = values[values > 0]
     if nonzero.size < 2 or nonzero.max() / nonzero.min() < DECADES_FOR_LOG:
         return "linear"
-    ends = [
-        c + s * e
-        for c, error in zip(centres, errors, strict=True)
-        if error is not None and math.isfinite(c)
-        for s, e in ((-1, error[0]), (1, error[1]))
-    ]
-    high = max([*finite, *ends])
-    if (finite > 0).all():
+    high = float(nonzero.max()) * 2
+    if (values > 0).all():
         axis.set_xscale("log")
-        low = min([*finite, *(e for e in ends if e > 0)])
-        axis.set_xlim(low / 2, high * 2)
+        axis.set_xlim(float(nonzero.min()) / 2, high)
         return "log"
-    threshold = float(nonzero.min())
-    axis.set_xscale("symlog", linthresh=threshold)
-    low = min(finite.min(), 0.0)
-    axis.set_xlim(low * 2 - threshold / 2, high * 2 + threshold / 2)
+    threshold = 10.0 ** math.floor(math.log10(float(nonzero.min())))
+    axis.set_xscale("symlog", linthresh=threshold, linscale=1.0)
+    axis.set_xlim(0.0, high)
     return "symlog"
+
+
+RATIO_TICKS = (1.0, 2.0, 5.0)
+"""The ratio axis' ticks in each decade (0.1×, 0.2×, 0.5×, 1×, 2×, 5×, 10×, ...)."""
+
+
+def _ratio_axis(axis: Any, low: float, high: float) -> None:
+    """A log axis of ratios from ``low`` to ``high``, ticks at :data:`RATIO_TICKS` of each
+    decade labelled "0.5×", no minor labels (they crowd an axis spanning less than a decade)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_xscale("log")
+    axis.set_xlim(low, high)
+    axis.xaxis.set_major_locator(LogLocator(base=10.0, subs=RATIO_TICKS))
+    axis.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}×"))
+    axis.xaxis.set_minor_formatter(NullFormatter())
+
+
+def _group_rows(
+    records: Sequence[Mapping[str, Any]], scenario: str, policies: Sequence[str], metric: str
+) -> tuple[list[str], list[GroupStatistic]]:
+    """The policies (runs grouped) that ran on ``scenario`` and their statistic of ``metric``."""
+    names, stats = [], []
+    for group, runs in run_groups(policies).items():
+        stat = group_metric(records, scenario, runs, metric)
+        if stat is not None:
+            names.append(group)
+            stats.append(stat)
+    return names, stats
 
 
 def summary_figure(
@@ -202,79 +269,57 @@ def summary_figure(
     styles: PolicyStyles,
     out: Path,
 ) -> str:
-    """``summary.png``: one row per scenario, the ratio to the baseline per policy (log axis,
-    IQM with its 95 % bootstrap interval, a line at 1 = analytic) and the normalised score per
-    policy with its 95 % interval, reference lines at 0 (zero action) and 1 (analytic)."""
+    """``summary.png``: one row per scenario, the ratio of the primary metric to the
+    baseline's per policy (log axis, a line at 1 = analytic) beside the primary metric itself
+    (a dashed line at analytic's); a scenario without the baseline gets the metric alone."""
     plt = _pyplot()
     rows = len(scenarios)
-    height = max(len(policies_on[s]) for s in scenarios) * 0.45 + 1.4
-    fig, axes = plt.subplots(rows, 2, figsize=(12.0, height * rows), squeeze=False)
-    for ratio_axis, scenario in zip(axes[:, 0], scenarios, strict=True):
+    height = max(len(run_groups(policies_on[s])) for s in scenarios) * 0.4 + 1.3
+    fig = plt.figure(figsize=(12.0, height * rows + 0.8), layout="constrained")
+    grid = fig.add_gridspec(rows, 2)
+    for row, scenario in enumerate(scenarios):
         info = metric_info(primary[scenario])
-        ratios, reason = ratio_scores(records, scenario, info.name, policies_on[scenario])
-        ratio_axis.set_title(f"Scenario {scenario}: {info.label} / analytic's", fontsize=10)
-        ratio_axis.set_xlabel("ratio to analytic (-), log axis: lower is better, 1 = analytic")
-        if not ratios:
-            ratio_axis.text(0.5, 0.5, f"no ratio: {reason}", ha="center", va="center",
-                            transform=ratio_axis.transAxes, fontsize=9, wrap=True)  # fmt: skip
-            ratio_axis.set_yticks([])
-            continue
-        policies = list(ratios)
-        stats = [ratio_aggregate(ratios[p]) for p in policies]
-        centres = [centre for centre, *_ in stats]
-        errors = [(max(c - low, 0.0), max(high - c, 0.0)) for c, low, high, _ in stats]
-        ratio_axis.axvline(1.0, color="0.2", lw=1, ls="-")
-        _point_chart(ratio_axis, policies, centres, errors, styles)
-        positive = [c for c in centres if c > 0] + [
-            c - e[0] for c, e in zip(centres, errors, strict=True) if c - e[0] > 0
-        ]
-        if positive:
-            ratio_axis.set_xscale("log")
-            high = max(c + e[1] for c, e in zip(centres, errors, strict=True))
-            ratio_axis.set_xlim(min(min(positive), 1.0) / 1.5, max(high, 1.0) * 1.5)
-    for axis, scenario in zip(axes[:, 1], scenarios, strict=True):
-        info = metric_info(primary[scenario])
-        scores, reason = normalised_scores(records, scenario, info.name, policies_on[scenario])
-        axis.set_title(f"Scenario {scenario}: score of {info.label}", fontsize=10)
-        axis.set_xlabel("normalised score (-): 0 = zero action, 1 = analytic")
-        if not scores:
-            axis.text(
-                0.5,
-                0.5,
-                f"no score: {reason}",
-                ha="center",
-                va="center",
-                transform=axis.transAxes,
-                fontsize=9,
-                wrap=True,
-            )
-            axis.set_yticks([])
-            continue
-        policies = list(scores)
-        centres = [scores[p].mean for p in policies]
-        errors = [_error(scores[p]) for p in policies]
-        axis.axvline(0.0, color="0.5", lw=1, ls="--")
-        axis.axvline(1.0, color="0.2", lw=1, ls="-")
-        _point_chart(axis, policies, centres, errors, styles)
-    n = max(len({r["seed"] for r in records}), 1)
-    fig.suptitle(
-        f"Left: {RATIO_MEANING} ({n} seed(s), bars: 95 % bootstrap interval).\n"
-        f"Right: {SCORE_MEANING} (mean, bars: 95 % Student-t interval; dashed line: "
-        f"`{ZERO_ACTION}`, solid line: `{BASELINE}`).",
-        fontsize=9,
-        wrap=True,
-    )
-    fig.tight_layout()
+        names, stats = _group_rows(records, scenario, policies_on[scenario], info.name)
+        ratios = {}
+        for group, runs in run_groups(policies_on[scenario]).items():
+            ratio = group_ratio(records, scenario, runs, info.name)
+            if ratio is not None:
+                ratios[group] = ratio
+        metric_axis = fig.add_subplot(grid[row, 1] if ratios else grid[row, :])
+        if ratios:
+            ratio_axis = fig.add_subplot(grid[row, 0])
+            ratio_axis.set_title(f"Scenario {scenario}: {info.label} / analytic's", fontsize=10)
+            ratio_axis.set_xlabel("ratio to analytic (-), log axis; lower is better, 1 = analytic")
+            ratio_axis.axvline(1.0, color=REFERENCE_COLOURS[BASELINE], lw=1, ls="-")
+            _point_chart(ratio_axis, list(ratios), list(ratios.values()), styles)
+            ends = [v for s in ratios.values() for v in (s.low, s.centre, s.high) if v > 0]
+            if ends:
+                _ratio_axis(ratio_axis, min(min(ends), 1.0) / 1.5, max(max(ends), 1.0) * 1.5)
+        better = "lower" if info.better == "min" else "higher"
+        alone = "" if ratios else " (no analytic run: no ratio)"
+        metric_axis.set_title(f"Scenario {scenario}: {info.label}{alone}", fontsize=10)
+        _point_chart(metric_axis, names, stats, styles)
+        scale = _scale_axis(metric_axis, stats)
+        metric_axis.set_xlabel(f"{info.label}, {better} is better"
+                               + (f", {scale} axis" if scale != "linear" else ""))  # fmt: skip
+        if BASELINE in names:
+            reference = stats[names.index(BASELINE)].centre
+            metric_axis.axvline(reference, color=REFERENCE_COLOURS[BASELINE], lw=1, ls="--")
+    _title(fig, f"Summary per scenario. Left: {RATIO_MEANING}. Right: the primary metric "
+           f"itself (dashed line: `{BASELINE}`). {INTERVAL_MEANING}.", size=9)  # fmt: skip
     name = "summary.png"
     save_figure(fig, out / name)
     plt.close(fig)
     return name
 
 
-def _error(stat: Statistic) -> tuple[float, float] | None:
-    if not (stat.all_finite and math.isfinite(stat.half_width)):
-        return None
-    return (stat.half_width, stat.half_width)
+PLATFORM_PANELS = (
+    ("platform_heave", "platform\nheave z (m)", 1.0),
+    ("platform_surge", "platform\nsurge x (m)", 1.0),
+    ("platform_pitch", "platform\npitch θ (°)", 180.0 / math.pi),
+)
+"""The platform's motions a series keeps (key, axis label, factor from SI); each that moves
+gets a panel."""
 
 
 def series_figure(
@@ -297,36 +342,46 @@ def series_figure(
     if not series:
         return None
     first = next(iter(series.values()))
-    heave = first["platform_heave"]
-    moving = bool(np.any(heave != 0.0))
-    panels = 6 + moving
-    fig, axes = plt.subplots(panels, 1, figsize=(10, 1.75 * panels + 1.2), sharex=True)
-    # agents' busier traces first, the baseline last, on top
-    order = [p for p in reversed(list(series)) if p != BASELINE] + [BASELINE] * (BASELINE in series)
-    for policy in order:
+    motions = [(key, label, factor) for key, label, factor in PLATFORM_PANELS
+               if key in first and np.any(first[key] != 0.0)]  # fmt: skip
+    panels = 6 + len(motions)
+    fig, axes = plt.subplots(panels, 1, figsize=(13, 1.6 * panels + 1.0), sharex=True,
+                             layout="constrained")  # fmt: skip
+    # the agents first and thin, the references over them, the baseline last, on top
+    agents = [p for p in series if p not in REFERENCE_COLOURS]
+    references = [p for p in series if p in REFERENCE_COLOURS and p != BASELINE]
+    order = agents + references + [BASELINE] * (BASELINE in series)
+    for layer, policy in enumerate(order):
         data = series[policy]
-        style = {**styles(policy), "lw": 1.3, "alpha": 0.9, "label": short_name(policy)}
+        style = styles(policy)
+        reference = policy in REFERENCE_COLOURS
+        line = {"color": style["color"], "linestyle": style["linestyle"],
+                "lw": (2.0 if policy == BASELINE else 1.4) if reference else 0.7,
+                "alpha": 1.0 if reference else 0.75, "zorder": 2 + layer,
+                "label": short_name(policy)}  # fmt: skip
+        if not reference:  # the run's marker, a few along the trace
+            line |= {"marker": style["marker"], "markevery": 0.1, "ms": 4}
         t = data["time"]
-        axes[0].plot(t, data["tool_point"][:, 0], **style)
-        axes[1].plot(t, data["tool_point"][:, 1], **style)
-        axes[2].plot(t, np.degrees(data["pendulum_angle"]), **style)
+        axes[0].plot(t, data["tool_point"][:, 0], **line)
+        axes[1].plot(t, data["tool_point"][:, 1], **line)
+        axes[2].plot(t, np.degrees(data["pendulum_angle"]), **line)
         for k in range(3):
-            axes[3 + k].plot(t, data["valve"][:, k], **style)
+            axes[3 + k].plot(t, data["valve"][:, k], **line)
     t = first["time"]
-    reference = {"color": "k", "lw": 1.0, "ls": (0, (1, 2)), "label": "reference"}
-    axes[0].plot(t, first["tool_point_ref"][:, 0], **reference)
-    axes[1].plot(t, first["tool_point_ref"][:, 1], **reference)
+    target = {**REFERENCE_TRACE, "label": "reference", "zorder": 3 + len(order)}
+    axes[0].plot(t, first["tool_point_ref"][:, 0], **target)
+    axes[1].plot(t, first["tool_point_ref"][:, 1], **target)
     band = math.degrees(SETTLING_BAND)
-    axes[2].axhspan(-band, band, color="0.85", zorder=0, label=f"±{band:.0f}° settling band")
+    axes[2].axhspan(-band, band, color="0.88", zorder=0, label=f"±{band:.0f}° settling band")
     axes[0].set_ylabel("tool point x,\nglobal (m)")
     axes[1].set_ylabel("tool point y,\nglobal (m)")
     axes[2].set_ylabel("payload angle\nq4 (°)")
     for k, spool in enumerate(SPOOLS):
         axes[3 + k].set_ylabel(f"{spool} spool\nposition (-)")
         axes[3 + k].set_ylim(-1.08, 1.08)
-    if moving:
-        axes[6].plot(t, heave, color="k", lw=1.2)
-        axes[6].set_ylabel("platform\nheave z (m)")
+    for axis, (key, label, factor) in zip(axes[6:], motions, strict=True):
+        axis.plot(t, first[key] * factor, color="k", lw=1.2)
+        axis.set_ylabel(label)
     axes[-1].set_xlabel("time (s)")
     for axis in axes:
         axis.grid(alpha=0.3)
@@ -337,28 +392,22 @@ def series_figure(
                 handles.append(handle)
                 labels.append(label)
     shown = [short_name(p) for p in series]  # the policies' order in the legend
-    order = sorted(
+    order_k = sorted(
         range(len(labels)),
         key=lambda k: shown.index(labels[k]) if labels[k] in shown else len(shown) + k,
     )
-    # above the first panel, so it covers no data
-    axes[0].legend(
-        [handles[k] for k in order],
-        [labels[k] for k in order],
-        loc="lower left",
-        bbox_to_anchor=(0.0, 1.02),
-        ncol=min(len(labels), 6),
+    fig.legend(
+        [handles[k] for k in order_k],
+        [labels[k] for k in order_k],
+        loc="outside right upper",
         fontsize=8,
         frameon=False,
-        handlelength=3,
+        handlelength=3.5,
     )
-    still = "" if moving else "; platform still (no heave panel)"
-    fig.suptitle(
-        f"Scenario {scenario}, seed {seed}: time series per policy{still}; "
-        "spool position ±1 = fully open",
-        fontsize=10,
-    )
-    fig.tight_layout()
+    still = "platform still (no platform panel)" if not motions else "platform motion below"
+    _title(fig, f"Scenario {scenario}, seed {seed}: time series per policy (one colour per "
+           f"policy, one line style and marker per training run; agents thin, the references "
+           f"over them); spool position ±1 = fully open; {still}")  # fmt: skip
     name = f"series_{scenario}.png"
     save_figure(fig, out / name)
     plt.close(fig)
@@ -372,52 +421,35 @@ def metrics_figure(
     styles: PolicyStyles,
     out: Path,
 ) -> str:
-    """``metrics_<scenario>.png``: one point chart per metric, every policy of the scenario."""
+    """``metrics_<scenario>.png``: one point chart per metric, every policy of the scenario
+    (its runs grouped)."""
     plt = _pyplot()
-    table = scenario_statistics(records, scenario, policies)
-    names = list(table)
     shown = scenario_metrics(scenario)
+    groups = len(run_groups(policies))
     columns = 3
     rows = math.ceil(len(shown) / columns)
-    fig, axes = plt.subplots(
-        rows, columns, figsize=(13, rows * (0.4 * len(names) + 1.6) + 1.0), squeeze=False
-    )
-    n = max((s.n for row in table.values() for s in row.values()), default=0)
+    fig, axes = plt.subplots(rows, columns, figsize=(14, rows * (0.38 * groups + 1.5) + 0.9),
+                             squeeze=False, layout="constrained")  # fmt: skip
+    n = 0
     for axis, info in zip(axes.flat, shown, strict=False):
-        stats = [table[p][info.name] for p in names]
+        names, stats = _group_rows(records, scenario, policies, info.name)
+        n = max([n, *(s.n for s in stats)])
         if info.can_be_infinite:
-            centres = [s.median for s in stats]
-            errors = [
-                (s.median - s.low, s.high - s.median) if math.isfinite(s.high) else None
-                for s in stats
-            ]
-            axis.set_title(f"{info.label}: median, bar = range;\nsettled in k of n", fontsize=9)
+            axis.set_title(f"{info.label}: median, bar = range; settled k/n", fontsize=9)
             for row, s in zip(np.arange(len(names))[::-1], stats, strict=True):
-                axis.annotate(
-                    f"{s.finite}/{s.n}",
-                    (0.0, row),
-                    xycoords=("axes fraction", "data"),
-                    xytext=(3, 7),
-                    textcoords="offset points",
-                    fontsize=7,
-                )
+                axis.annotate(f"{s.finite}/{s.n}", (0.0, row), xycoords=("axes fraction", "data"),
+                              xytext=(3, 6), textcoords="offset points", fontsize=7)  # fmt: skip
         else:
-            centres = [s.mean for s in stats]
-            errors = [_error(s) for s in stats]
             axis.set_title(info.label, fontsize=9)
-        _point_chart(axis, names, centres, errors, styles)
-        scale = _scale_axis(axis, centres, errors)
+        _point_chart(axis, names, stats, styles)
+        scale = _scale_axis(axis, stats)
         unit = info.unit if info.unit != "-" else "dimensionless"
         axis.set_xlabel(f"{unit}" + (f", {scale} scale" if scale != "linear" else ""), fontsize=8)
         axis.tick_params(labelsize=8)
     for axis in list(axes.flat)[len(shown) :]:
         axis.set_visible(False)
-    fig.suptitle(
-        f"Scenario {scenario}: every metric per policy\npoints: mean over {n} seed(s), bars: 95 %"
-        " Student-t interval (none with one seed); settling time: median and the seeds' range",
-        fontsize=10,
-    )
-    fig.tight_layout()
+    _title(fig, f"Scenario {scenario}: every metric per policy ({n} value(s) per policy at "
+           f"most); {INTERVAL_MEANING}; settling time: median and range")  # fmt: skip
     name = f"metrics_{scenario}.png"
     save_figure(fig, out / name)
     plt.close(fig)
@@ -524,7 +556,7 @@ def learning_curves(runs: Sequence[Path], out: Path) -> list[str]:
         return []
     fig, axes = plt.subplots(len(groups), len(CURVE_AXES),
                              figsize=(5.5 * len(CURVE_AXES), 3.2 * len(groups) + 0.6),
-                             squeeze=False)  # fmt: skip
+                             squeeze=False, layout="constrained")  # fmt: skip
     for row, (group, entries) in zip(axes, groups.items(), strict=True):
         for axis, (x_key, x_label) in zip(row, CURVE_AXES, strict=True):
             if _draw_curves(axis, entries, x_key):
@@ -536,9 +568,8 @@ def learning_curves(runs: Sequence[Path], out: Path) -> list[str]:
             axis.set_xlabel(x_label)
             axis.set_ylabel("episode return (-)")
             axis.grid(alpha=0.3)
-    fig.suptitle("Learning curves: deterministic evaluation return, mean and range over "
-                 "training seeds", fontsize=10)  # fmt: skip
-    fig.tight_layout()
+    _title(fig, "Learning curves: deterministic evaluation return, mean and range over "
+           "training seeds")  # fmt: skip
     name = "learning_curves.png"
     save_figure(fig, out / name)
     plt.close(fig)

@@ -64,7 +64,13 @@ from heave_gym.evaluation import (
 )
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits, split_env_kwargs
 from heave_gym.evaluation.trained_env import env_identity
-from heave_gym.metrics import Episode, EpisodeMetrics, episode_metrics, record_episode
+from heave_gym.metrics import (
+    PLATFORM_MOTIONS,
+    Episode,
+    EpisodeMetrics,
+    episode_metrics,
+    record_episode,
+)
 
 __all__ = [
     "DEFAULT_OUT",
@@ -82,7 +88,7 @@ __all__ = [
 ]
 
 DEFAULT_OUT = Path("reports") / "latest"
-SERIES_KEYS = ("time", "tool_point", "tool_point_ref", "pendulum_angle", "platform_heave", "valve")
+SERIES_KEYS = ("time", "tool_point", "tool_point_ref", "pendulum_angle", *PLATFORM_MOTIONS, "valve")
 """Arrays of a cell's ``series/<key>.npz`` (the representative seed's time series)."""
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMBA_NUM_THREADS")  # fmt: skip
@@ -474,12 +480,13 @@ def _save_series(path: Path, episode: Episode) -> None:
         tool_point=episode.tool_point,
         tool_point_ref=episode.tool_point_ref,
         pendulum_angle=episode.pendulum_angle,
-        platform_heave=(
-            episode.platform_heave
-            if episode.platform_heave is not None
-            else np.zeros_like(episode.time)
-        ),
         valve=episode.valve,
+        **{
+            name: getattr(episode, name)
+            if getattr(episode, name) is not None
+            else np.zeros_like(episode.time)
+            for name in PLATFORM_MOTIONS
+        },
     )
     write_atomic(path, buffer.getvalue())
 

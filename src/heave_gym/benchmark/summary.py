@@ -52,19 +52,25 @@ from heave_gym.evaluation.statistics import (
 )
 
 __all__ = [
+    "INTERVAL_MEANING",
     "METRICS",
     "NORMALISED_SCORE",
+    "ORACLE",
     "RATIO",
     "RATIO_INFO",
     "SCORE",
     "ZERO_ACTION",
+    "GroupStatistic",
     "MetricInfo",
     "RunAggregate",
     "Statistic",
     "aggregate_rows",
+    "answer_rows",
     "best_policy",
     "format_estimate",
     "format_statistic",
+    "group_metric",
+    "group_ratio",
     "metric_info",
     "normalised_scores",
     "paired_ratios",
@@ -74,6 +80,7 @@ __all__ = [
     "run_groups",
     "scenario_metrics",
     "scenario_statistics",
+    "separated_best",
     "split_records",
     "statistic",
     "summary_csv",
@@ -82,6 +89,10 @@ __all__ = [
 
 ZERO_ACTION = "none"
 """The policy that does not attempt the task: it is the normalised score's 0 and never "best"."""
+
+ORACLE = "analytic-oracle"
+"""The oracle (the paper's controller redesigned for each episode's true plant): it shows what
+knowing the plant is worth and is never "best" (no policy can read the true plant)."""
 
 NORMALISED_SCORE = "normalised_score"
 """The name of the normalised score in ``summary.csv``."""
@@ -123,6 +134,13 @@ SCORE_MEANING = (
     "paper's controller (near a perfect score already, so it cannot show a better controller)"
 )
 """The one line that says what the normalised score means (report, figure)."""
+
+
+INTERVAL_MEANING = (
+    "points: IQM over training runs × seeds, bars: 95 % stratified-bootstrap percentile "
+    "interval (within the values' range, so never below 0 for a non-negative quantity)"
+)
+"""What a group's centre and interval are (the figures' point charts, the report's tables)."""
 
 
 def primary_metrics(scenarios: Sequence[str]) -> dict[str, str]:
@@ -514,4 +532,142 @@ def aggregate_rows(
             out.append({"split": split, "scenario": scenario, "policy": group,
                         "metric": f"{NORMALISED_SCORE}:{metric}",
                         **dataclasses.asdict(aggregate)})  # fmt: skip
+    return out
+
+
+@dataclass(frozen=True)
+class GroupStatistic:
+    """One metric of one policy (its training runs grouped, :func:`run_groups`) on one
+    scenario, over runs × seeds, in the report's unit.
+
+    Attributes
+    ----------
+    runs, seeds : int
+        Training runs and evaluation seeds.
+    finite : int
+        Values (runs × seeds) that are finite (for the settling time: that settled).
+    centre, low, high : float
+        IQM and its 95 % stratified-bootstrap percentile interval
+        (:func:`heave_gym.evaluation.aggregates.bootstrap_interval`); for a metric that can
+        be infinite the median and the range of the values. A percentile interval lies
+        within the values' range, so it never leaves a quantity's support (a non-negative
+        metric's interval stays ≥ 0).
+    """
+
+    runs: int
+    seeds: int
+    finite: int
+    centre: float
+    low: float
+    high: float
+
+    @property
+    def n(self) -> int:
+        return self.runs * self.seeds
+
+
+def _group_matrix(
+    records: Sequence[Mapping[str, Any]], scenario: str, runs: Sequence[str], metric: str
+) -> np.ndarray | None:
+    """(runs, seeds) values of ``metric`` (SI) of the runs that ran on ``scenario``; None
+    when none ran or the runs do not share their seeds."""
+    rows, seeds = [], None
+    for policy in runs:
+        run_seeds, values = _values(records, scenario, policy, metric)
+        if not values:
+            continue
+        if seeds is not None and run_seeds != seeds:
+            return None
+        seeds = run_seeds
+        rows.append(values)
+    return np.array(rows, dtype=np.float64) if rows else None
+
+
+def _group_statistic(matrix: np.ndarray, can_be_infinite: bool) -> GroupStatistic:
+    finite = int(np.isfinite(matrix).sum())
+    runs, seeds = matrix.shape
+    if can_be_infinite or finite < matrix.size:
+        values = matrix.ravel()
+        return GroupStatistic(runs, seeds, finite, float(np.median(values)),
+                              float(values.min()), float(values.max()))  # fmt: skip
+    low, high = bootstrap_interval(matrix)
+    return GroupStatistic(runs, seeds, finite, iqm(matrix), low, high)
+
+
+def group_metric(
+    records: Sequence[Mapping[str, Any]], scenario: str, runs: Sequence[str], metric: str
+) -> GroupStatistic | None:
+    """The :class:`GroupStatistic` of ``metric`` of one policy's ``runs`` on ``scenario`` in
+    the report's unit; None when none of them ran (or their seeds differ)."""
+    info = metric_info(metric)
+    matrix = _group_matrix(records, scenario, runs, metric)
+    if matrix is None:
+        return None
+    return _group_statistic(matrix * info.scale, info.can_be_infinite)
+
+
+def group_ratio(
+    records: Sequence[Mapping[str, Any]], scenario: str, runs: Sequence[str], metric: str
+) -> GroupStatistic | None:
+    """The IQM of one policy's per-seed ratios to the baseline (:func:`paired_ratios`) over
+    runs × seeds with its 95 % stratified-bootstrap interval; None where undefined."""
+    matrix = _ratio_matrix(records, scenario, runs, metric)
+    return None if matrix is None else _group_statistic(matrix, False)
+
+
+def separated_best(stats: Mapping[str, GroupStatistic], better: str) -> str | None:
+    """The policy whose 95 % interval lies entirely on the better side (``better``: "min" or
+    "max") of every other policy's, if any; None with fewer than two policies or a policy of
+    one value (no interval)."""
+    if len(stats) < 2 or any(stat.n < 2 for stat in stats.values()):
+        return None
+    sign = 1.0 if better == "min" else -1.0
+    winner = min(stats, key=lambda g: sign * stats[g].centre)
+    top = stats[winner]
+    for group, stat in stats.items():
+        clear = top.high < stat.low if better == "min" else top.low > stat.high
+        if group != winner and not clear:
+            return None
+    return winner
+
+
+def answer_rows(
+    records: Sequence[Mapping[str, Any]],
+    scenarios: Sequence[str],
+    policies_on: Mapping[str, Sequence[str]],
+    primary: Mapping[str, str],
+    excluded: Iterable[str] = (),
+) -> list[dict[str, Any]]:
+    """The report's answer: per scenario the best policy (group of runs) on the primary
+    metric by its IQM over runs × seeds, among those that compete (all but
+    :data:`ZERO_ACTION`, :data:`ORACLE` and the ``excluded`` runs, e.g. stale agents), its
+    :class:`GroupStatistic` of the metric and of the ratio to the baseline, the runner-up and
+    whether the best's interval is separated from every other competitor's (False with
+    fewer than two seeds × runs or two competitors)."""
+    excluded = set(excluded)
+    out = []
+    for scenario in scenarios:
+        info = metric_info(primary[scenario])
+        sign = 1.0 if info.better == "min" else -1.0
+        stats = {}
+        for group, runs in run_groups(policies_on[scenario]).items():
+            if group in (ZERO_ACTION, ORACLE) or any(r in excluded for r in runs):
+                continue
+            stat = group_metric(records, scenario, runs, info.name)
+            if stat is not None:
+                stats[group] = (runs, stat)
+        if not stats:
+            continue
+        ranked = sorted(stats, key=lambda g: sign * stats[g][1].centre)
+        best, (runs, stat) = ranked[0], stats[ranked[0]]
+        separated = separated_best({g: v for g, (_, v) in stats.items()}, info.better) == best
+        out.append({
+            "scenario": scenario,
+            "metric": info,
+            "best": best,
+            "statistic": stat,
+            "ratio": group_ratio(records, scenario, runs, info.name),
+            "runner_up": ranked[1] if len(ranked) > 1 else None,
+            "separated": separated,
+        })  # fmt: skip
     return out
