@@ -1,11 +1,15 @@
 """``report.md`` and ``summary.csv``: a benchmark report a reader understands without the code.
 
-Sections, in order: what was run (scenarios with their primary metric, policies, seeds, model
-tier, command, versions, commit), the metrics' glossary, how to read the numbers, the summary
-(ratio to the baseline and normalised score of each scenario's primary metric, one table and
-``summary.png``), the headroom table (per split × scenario the built-in controllers' primary
-metric and ratio to the baseline), then per
-scenario the table of every metric and its figures. The statistics' rules are those of
+Sections, in order: the answer (per scenario the best policy on its primary metric, its ratio
+to the baseline and whether it is separated, one small table and ``summary.png``), what was
+run (scenarios with their primary metric, one line per policy, seeds, model tier, command,
+versions, commit), the metrics' glossary, how to read the numbers, the summary (per policy its
+primary metric, ratio to the baseline, P(improvement) and normalised score), the headroom
+table (per split × scenario the built-in controllers' primary metric and ratio to the
+baseline), the robustness splits, then per scenario the detail table of every metric per
+training run and its figures. A policy's training runs (``sac_A_s0..s2``,
+:func:`heave_gym.benchmark.summary.run_groups`) are one policy (``sac_A``, IQM and interval over
+runs × seeds) everywhere but in the per-scenario detail tables. The statistics' rules are those of
 :mod:`heave_gym.benchmark.summary`. A stale agent (trained on another plant or scenario than
 today's, :func:`heave_gym.benchmark.policies.agent_staleness`) says so in its policy line,
 carries :data:`STALE_MARK` with a footnote in every table and is never marked best.
@@ -13,29 +17,35 @@ carries :data:`STALE_MARK` with a footnote in every table and is never marked be
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from heave_gym.benchmark.policies import agent_staleness
 from heave_gym.benchmark.summary import (
+    INTERVAL_MEANING,
     METRICS,
     NORMALISED_SCORE,
+    ORACLE,
     RATIO,
     RATIO_MEANING,
-    SCORE,
     SCORE_MEANING,
     ZERO_ACTION,
+    GroupStatistic,
+    aggregate_rows,
+    answer_rows,
     best_policy,
-    format_estimate,
     format_statistic,
+    group_metric,
     metric_info,
-    normalised_scores,
     primary_metrics,
     ratio_aggregate,
     ratio_scores,
+    run_groups,
     scenario_metrics,
     scenario_statistics,
+    separated_best,
     split_records,
     summary_csv,
     summary_rows,
@@ -49,11 +59,14 @@ from heave_gym.evaluation import (
     write_atomic,
 )
 from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits
-from heave_gym.evaluation.statistics import format_interval
+from heave_gym.evaluation.statistics import format_interval, significant
 
 __all__ = [
+    "ANSWER_HEADER",
     "HEADROOM_POLICIES",
     "STALE_MARK",
+    "answer_table",
+    "group_description",
     "headroom_table",
     "policy_description",
     "render_report",
@@ -87,18 +100,21 @@ BUILTIN_DESCRIPTIONS = {
 """One line per built-in policy."""
 
 FIGURE_CAPTIONS = {
-    "summary": "Left: ratio of each scenario's primary metric to the analytic baseline's on the "
-    "same seeds per policy (log axis; points: IQM over seeds, bars: 95 % bootstrap interval; "
-    "line at 1 = analytic, lower is better). Right: normalised score (points: mean over seeds, "
-    "bars: 95 % Student-t interval; dashed line at 0 = zero action, solid line at 1 = "
-    "analytic).",
-    "series": "Time series of the first seed, one line style and colour per policy: the tool "
-    "point's global x and y against the reference (black dotted), the payload angle q4 with "
-    "the ±2° settling band (grey), the three spool positions (±1 = fully open) and, when the "
-    "platform moves, its heave once.",
-    "metrics": "Every metric per policy (points: mean, bars: 95 % Student-t interval; settling "
-    "time: median with the seeds' range, k/n = seeds that settled, ∞ at the right edge = "
-    "did not settle); an axis spanning decades is logarithmic.",
+    "summary": "Per scenario, left: the ratio of its primary metric to the analytic "
+    "baseline's on the same seeds per policy (log axis, line at 1 = analytic, lower is "
+    "better); right: the primary metric itself (dashed line: analytic); a scenario without "
+    "the baseline shows the metric alone. Points: IQM over training runs × seeds; bars: 95 % "
+    "stratified-bootstrap percentile interval. One colour per policy; the references keep "
+    "theirs in every figure.",
+    "series": "Time series of the first seed, one colour per policy and one line style and "
+    "marker per training run (agents thin, the references over them, the analytic baseline "
+    "on top): the tool point's global x and y against the reference (grey dotted), the "
+    "payload angle q4 with the ±2° settling band (grey), the three spool positions (±1 = "
+    "fully open) and, when the platform moves, its heave, surge and pitch.",
+    "metrics": "Every metric per policy (points: IQM over training runs × seeds, bars: 95 % "
+    "stratified-bootstrap percentile interval, which stays within the values' range; "
+    "settling time: median with the range, k/n = values that settled, ∞ at the right edge "
+    "= did not settle); an axis spanning decades is logarithmic.",
     "video": "the analytic baseline (left) beside the best agent by normalised score that is "
     "not stale, or without such agents the controller without pendulum damping (right), on "
     "the first seed, drawn by the env's renderer.",
@@ -146,6 +162,118 @@ def _stale_policies(policies: Sequence[str]) -> set[str]:
 def _shown(policy: str, stale: set[str]) -> str:
     """A policy's name in a table, with :data:`STALE_MARK` if it is stale."""
     return f"{policy} {STALE_MARK}" if policy in stale else policy
+
+
+_SEED_FLAG = re.compile(r"--seed \d+")
+
+
+def group_description(group: str, runs: Sequence[str]) -> str:
+    """One line for a policy: a built-in's, or for the training runs of one agent
+    (``sac_A_s0..s2``) what they are (algorithm, env, action mode, steps per run) and, if
+    any is stale, :data:`STALE_MARK`, why and the command that retrains run k."""
+    if len(runs) == 1:
+        own = "" if runs[0] == group else f"run `{runs[0]}`: "
+        return own + policy_description(runs[0])
+    metadata = [agent_metadata(run) for run in runs]
+    if not all(metadata):
+        return f"{len(runs)} training runs of saved models without metadata.json"
+    first = metadata[0]
+    algo = str(first.get("algo", "?")).upper()
+    mode = (first.get("env_kwargs") or {}).get("action_mode", "toolpoint_velocity")
+    steps = [m.get("timesteps_done") for m in metadata]
+    budget = ""
+    if all(isinstance(v, (int, float)) for v in steps):
+        low, high = (f"{int(v):,}".replace(",", " ") for v in (min(steps), max(steps)))
+        budget = f", {low}–{high} steps per run" if low != high else f", {low} steps per run"
+    names = ", ".join(f"`{run}`" for run in runs)
+    line = (f"{len(runs)} training runs ({names}) of a Stable-Baselines3 {algo} agent on "
+            f"`{first.get('env_id', '?')}` in action mode `{mode}`{budget}; runs only on its "
+            "own scenario.")  # fmt: skip
+    notes = [agent_staleness(run) for run in runs]
+    stale = [note for note in notes if note is not None]
+    if stale:
+        commits = ", ".join(dict.fromkeys(note.trained_commit for note in stale))
+        command = _SEED_FLAG.sub("--seed <k>", stale[0].command)
+        line += (f" {STALE_MARK} {len(stale)} of {len(runs)} runs stale: trained on a "
+                 f"different plant/scenario ({stale[0].reason}; trained at {commits}); retrain "
+                 f"run k with `{command}`.")  # fmt: skip
+    return line
+
+
+def _group_shown(group: str, runs: Sequence[str], stale: set[str]) -> str:
+    """A policy's name in a grouped table, with :data:`STALE_MARK` if any of its runs is
+    stale."""
+    return f"{group} {STALE_MARK}" if any(run in stale for run in runs) else group
+
+
+ANSWER_HEADER = "## The answer"
+"""The report's first section: per scenario the best policy and by how much."""
+
+
+def answer_table(records: Sequence[Mapping[str, Any]], config: Any, stale: set[str]) -> list[str]:
+    """The answer as Markdown lines: per scenario the best policy on its primary metric
+    (:func:`heave_gym.benchmark.summary.answer_rows`; stale agents, the zero action and the
+    oracle do not compete), its IQM [95 % interval], its ratio to the baseline and whether it
+    is separated from every other competitor."""
+    primary = primary_metrics(config.scenarios)
+    policies_on = {scenario: config.policies_on(scenario) for scenario in config.scenarios}
+    rows = answer_rows(records, config.scenarios, policies_on, primary, stale)
+    lines = [
+        "| scenario | primary metric | best policy | its value [95 % CI] | ratio to analytic "
+        "[95 % CI] | separated from the others? |",
+        "|---|---|---|---|---|---|",
+    ]
+    answered = {row["scenario"]: row for row in rows}
+    for scenario in config.scenarios:
+        if scenario not in answered:
+            label = metric_info(primary[scenario]).label
+            lines.append(f"| {scenario} | {label} | – (no policy that competes ran: only the "
+                         f"zero action, the oracle or stale agents) | – | – | – |")  # fmt: skip
+            continue
+        row = answered[scenario]
+        info, stat, ratio = row["metric"], row["statistic"], row["ratio"]
+        value = _group_value(stat, info)
+        times = "– (no `analytic` run)"
+        if ratio is not None:
+            times = format_interval(ratio.centre, ratio.low, ratio.high, SCORE_RESOLUTION) + "×"
+        if row["runner_up"] is None:
+            separated = "– (no other competitor)"
+        elif row["separated"]:
+            separated = f"yes: its interval clears every other's (next: `{row['runner_up']}`)"
+        elif stat.n < 2:
+            separated = "no: one value, no interval"
+        else:
+            separated = f"no: its interval overlaps `{row['runner_up']}`'s"
+        lines.append(f"| {row['scenario']} | {info.label} | `{row['best']}` | {value} | "
+                     f"{times} | {separated} |")  # fmt: skip
+    return lines
+
+
+def _group_value(stat: GroupStatistic, info: Any) -> str:
+    """A grouped statistic as a table cell: IQM [interval], or for a metric that can be
+    infinite the median and "settled in k of n"."""
+    if info.can_be_infinite:
+        return f"{significant(stat.centre)} (settled in {stat.finite} of {stat.n})"
+    return format_interval(stat.centre, stat.low, stat.high)
+
+
+def _answer_section(records: Sequence[Mapping[str, Any]], config: Any, stale: set[str],
+                    plots: Sequence[str]) -> list[str]:  # fmt: skip
+    lines = [
+        ANSWER_HEADER,
+        "",
+        "Per scenario, the best policy on its primary metric (IQM over training runs × seeds; "
+        f"the zero action `{ZERO_ACTION}`, the oracle `{ORACLE}` and stale agents "
+        f"({STALE_MARK}) do not compete), by how much against the paper's controller "
+        f"`{BASELINE}` (the ratio m / m_analytic, lower is better) and whether its 95 % "
+        "interval is clear of every other competitor's.",
+        "",
+        *answer_table(records, config, stale),
+        "",
+    ]
+    if "summary.png" in plots:
+        lines += ["![summary.png](summary.png)", "", f"*{FIGURE_CAPTIONS['summary']}*", ""]
+    return lines
 
 
 def _scenario_line(scenario: str, primary: str) -> str:
@@ -226,6 +354,16 @@ def _reading(n_seeds: int) -> list[str]:
         "significant digits). `(exact)`: every seed gave the same value (a zero-width "
         "interval). With one seed there is no interval and values have three significant "
         "digits.",
+        "- A policy's training runs (`sac_A_s0`, `sac_A_s1`, … of `sac_A`) are one policy in "
+        "the answer, the summary, the headroom and robustness tables and the figures: IQM "
+        "over runs × seeds with its 95 % stratified-bootstrap interval (seeds resampled, "
+        "then runs within each seed), printed `IQM [low, high]`; only the per-scenario "
+        "detail tables give each run's `mean ± h` over the seeds.",
+        f"- The answer, the summary and every figure: {INTERVAL_MEANING}. A percentile "
+        "interval lies within the range of the values resampled, so a quantity that cannot "
+        "be negative (an error, a swing, a saturation share, a cost) never has one below 0. "
+        "The Student-t `mean ± h` of the detail and headroom tables is symmetric and can "
+        "reach below 0 for a skewed non-negative metric: it bounds the mean, not the values.",
         '- Settling time can be ∞, so it is given as the median over all seeds and "settled '
         'in k of n"; no mean is taken over the seeds that happened to settle.',
         f"- **Bold** marks the best policy of a column among those that attempt the task (all "
@@ -247,57 +385,65 @@ def _reading(n_seeds: int) -> list[str]:
 
 def _summary_table(
     records: Sequence[Mapping[str, Any]],
+    results: Mapping[str, Any],
     config: Any,
     primary: Mapping[str, str],
     stale: set[str],
 ) -> list[str]:
+    split = next(iter(getattr(config, "splits", DEFAULT_SPLITS)))
+    aggregates = {
+        (row["scenario"], row["policy"]): row
+        for row in results.get("splits", {}).get(split, {}).get("aggregates", [])
+    }
+    if not aggregates:  # results without the aggregates (rendered from bare cells)
+        policies_on = {scenario: config.policies_on(scenario) for scenario in config.scenarios}
+        aggregates = {(row["scenario"], row["policy"]): row for row in
+                      aggregate_rows(records, config.scenarios, policies_on, primary)}  # fmt: skip
     lines = [
         "## Summary",
         "",
-        "Per scenario, its primary metric (mean ± 95 % interval over seeds), the ratio to "
-        "the baseline (IQM [95 % bootstrap interval], P(improvement over analytic)) and the "
-        "normalised score (mean ± 95 % interval) per policy.",
+        "Per scenario and policy (its training runs together): the primary metric, the "
+        "ratio to the baseline and the normalised score, each as IQM [95 % stratified-"
+        "bootstrap interval] over runs × seeds, and P(improvement over analytic).",
         "",
         f"- {RATIO_MEANING[0].upper()}{RATIO_MEANING[1:]}.",
         f"- {SCORE_MEANING[0].upper()}{SCORE_MEANING[1:]}.",
         "",
-        "| scenario | policy | primary metric | ratio to analytic [95 % CI] | P(improvement) "
-        "| normalised score |",
-        "|---|---|---|---|---|---|",
+        "| scenario | policy | runs × seeds | primary metric | ratio to analytic [95 % CI] "
+        "| P(improvement) | normalised score [95 % CI] |",
+        "|---|---|---|---|---|---|---|",
     ]
     notes = []
     for scenario in config.scenarios:
         info = metric_info(primary[scenario])
-        policies = config.policies_on(scenario)
-        table = scenario_statistics(records, scenario, policies)
-        scores, reason = normalised_scores(records, scenario, info.name, policies)
-        if reason:
-            notes.append(f"No normalised score on {scenario}: {reason}.")
-        ratios, ratio_reason = ratio_scores(records, scenario, info.name, policies)
-        if ratio_reason and not ratios:
-            notes.append(f"No ratio to the baseline on {scenario}: {ratio_reason}.")
-        fresh = [p for p in table if p not in stale]
-        metric_best = best_policy({p: table[p][info.name] for p in fresh}, info)
-        fresh_scores = {p: score for p, score in scores.items() if p not in stale}
-        score_best = best_policy(fresh_scores, SCORE) if fresh_scores else None
-        for policy in table:
-            value = format_statistic(table[policy][info.name], info)
-            if policy == metric_best:
+        groups = run_groups(config.policies_on(scenario))
+        stats = {g: group_metric(records, scenario, runs, info.name) for g, runs in groups.items()}
+        stats = {g: stat for g, stat in stats.items() if stat is not None}
+        if not any((scenario, g) in aggregates for g in stats):
+            notes.append(f"No ratio or normalised score on {scenario}: the references "
+                         f"`{ZERO_ACTION}` and `{BASELINE}` did not both run.")  # fmt: skip
+        competing = {
+            g: s
+            for g, s in stats.items()
+            if g not in (ZERO_ACTION, ORACLE) and not set(groups[g]) & stale
+        }
+        best = separated_best(competing, info.better)
+        for group, stat in stats.items():
+            value = _group_value(stat, info)
+            if group == best:
                 value = f"**{value}**"
-            score = "–"
-            if policy in scores:
-                score = format_estimate(scores[policy].mean, scores[policy].half_width)
-            if policy == score_best:
-                score = f"**{score}**"
-            ratio, better = "–", "–"
-            if policy in ratios:
-                centre, low, high, chance = ratio_aggregate(ratios[policy])
-                ratio = format_interval(centre, low, high, SCORE_RESOLUTION) + "×"
-                better = f"{chance:.2f}"
-            lines.append(
-                f"| {scenario} | {_shown(policy, stale)} | {info.label}: {value} | {ratio} "
-                f"| {better} | {score} |"
-            )
+            row = aggregates.get((scenario, group))
+            ratio = better = score = "–"
+            if row is not None:
+                score = format_interval(row["iqm"], row["iqm_low"], row["iqm_high"],
+                                        SCORE_RESOLUTION)  # fmt: skip
+                better = f"{row['improvement']:.2f}"
+                if row.get("ratio") is not None:
+                    ratio = format_interval(row["ratio"], row["ratio_low"], row["ratio_high"],
+                                            SCORE_RESOLUTION) + "×"  # fmt: skip
+            lines.append(f"| {scenario} | {_group_shown(group, groups[group], stale)} | "
+                         f"{stat.runs} × {stat.seeds} | {info.label}: {value} | {ratio} | "
+                         f"{better} | {score} |")  # fmt: skip
     lines.append("")
     if stale & {p for s in config.scenarios for p in config.policies_on(s)}:
         lines += [STALE_FOOTNOTE, ""]
@@ -332,6 +478,9 @@ def _scenario_section(
         f"{definition.description} Primary metric: {metric_info(primary).label}. Episode: "
         f"{definition.duration:g} s.{note}",
         "",
+        "Detail per training run (each run of an agent its own row): mean ± 95 % Student-t "
+        "interval over the seeds.",
+        "",
         "| policy | " + " | ".join(info.label for info in shown) + " |",
         "|" + "---|" * (len(shown) + 1),
     ]
@@ -352,7 +501,7 @@ def _scenario_section(
     for kind in ("series", "metrics"):
         name = f"{kind}_{scenario}.png"
         if name in plots:
-            lines += [f"![{FIGURE_CAPTIONS[kind]}]({name})", "", f"*{FIGURE_CAPTIONS[kind]}*", ""]
+            lines += [f"![{name}]({name})", "", f"*{FIGURE_CAPTIONS[kind]}*", ""]
     return lines
 
 
@@ -483,52 +632,47 @@ def render_report(config: Any, results: Mapping[str, Any], plots: Sequence[str])
     :func:`heave_gym.benchmark.statistics.results_document` writes it); ``plots`` are the PNG
     names written."""
     splits = tuple(getattr(config, "splits", DEFAULT_SPLITS))
-    records = split_records(results["cells"], splits[0])  # the tables below the summary
+    records = split_records(results["cells"], splits[0])  # the first split's tables
     primary = primary_metrics(config.scenarios)
     stale = _stale_policies(config.policies)
     headroom = _headroom_section(results, config, splits)
-    sections = ["What was run", "Metrics", "How to read the numbers", "Robustness splits",
-                *(["Headroom"] if headroom else []), "Summary"]  # fmt: skip
+    sections = ["The answer", "What was run", "Metrics", "How to read the numbers", "Summary",
+                *(["Headroom"] if headroom else []), "Robustness splits"]  # fmt: skip
     sections += [f"Scenario {s}" for s in config.scenarios]
     sections += ["Learning curves"] if "learning_curves.png" in plots else []
     anchors = [f"[{s}](#{s.lower().replace(' ', '-')})" for s in sections]
+    groups = run_groups(config.policies)
     lines = [
         "# heave_gym benchmark report",
         "",
         "Contents: " + " · ".join(anchors),
         "",
+        *_answer_section(records, config, stale, plots),
         "## What was run",
         "",
         f"Scenarios ({len(config.scenarios)}):",
         "",
         *(_scenario_line(s, primary[s]) for s in config.scenarios),
         "",
-        "Policies:",
+        f"Policies ({len(groups)}; a policy's training runs `<name>_s<k>` are one policy):",
         "",
-        *(f"- `{p}`: {policy_description(p)}" for p in config.policies),
+        *(f"- `{g}`: {group_description(g, runs)}" for g, runs in groups.items()),
         "",
         *_provenance(config, results),
         "",
         *_glossary(),
         *_reading(len(config.seeds)),
-        *_splits_section(results, splits, stale),
+        *_summary_table(records, results, config, primary, stale),
         *headroom,
-        *_summary_table(records, config, primary, stale),
+        *_splits_section(results, splits, stale),
     ]
-    if "summary.png" in plots:
-        lines += [
-            f"![{FIGURE_CAPTIONS['summary']}](summary.png)",
-            "",
-            f"*{FIGURE_CAPTIONS['summary']}*",
-            "",
-        ]
     for scenario in config.scenarios:
         lines += _scenario_section(records, config, scenario, primary[scenario], plots, stale)
     if "learning_curves.png" in plots:
         lines += [
             "## Learning curves",
             "",
-            f"![{FIGURE_CAPTIONS['learning']}](learning_curves.png)",
+            "![learning_curves.png](learning_curves.png)",
             "",
             f"*{FIGURE_CAPTIONS['learning']}*",
             "",
