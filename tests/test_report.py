@@ -16,28 +16,32 @@ import pytest
 from heave_gym import benchmark
 from heave_gym.benchmark import summary
 from heave_gym.benchmark.report import BUILTIN_DESCRIPTIONS, render_report
-from heave_gym.evaluation import NOT_A_GIT_CHECKOUT, summarize
+from heave_gym.evaluation import BUILTIN_POLICIES, NOT_A_GIT_CHECKOUT, summarize
 
 SCENARIO = "A"
-POLICIES = ("none", "analytic-nocomp", "analytic")
+POLICIES = (*BUILTIN_POLICIES, "sac_A_s0")
 SEEDS = (11, 12)
 SECTIONS = (
+    "## The answer",
     "## What was run",
     "## Metrics",
     "## How to read the numbers",
     "## Summary",
+    "## Robustness splits",
     f"## Scenario {SCENARIO}",
 )
 ESTIMATE = re.compile(r"(-?\d+(?:\.\d+)?) ± (\d+(?:\.\d+)?)")
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """A small benchmark: scenario A, the three built-ins, two seeds, one process."""
-    out = tmp_path_factory.mktemp("report")
-    config = benchmark.BenchmarkConfig((SCENARIO,), POLICIES, SEEDS)
-    results = benchmark.run_benchmark(config, out, jobs=1, command=["heave-gym", "benchmark"])
-    return out, results
+def run(small_benchmark: tuple[Path, dict[str, Any]]) -> tuple[Path, dict[str, Any]]:
+    """The session's small benchmark (tests/conftest.py): scenario A, the built-ins and one
+    shipped agent, two seeds."""
+    _, results = small_benchmark
+    config = results["config"]
+    assert (config["scenarios"], config["policies"], config["seeds"]) == (
+        [SCENARIO], list(POLICIES), list(SEEDS))  # fmt: skip
+    return small_benchmark
 
 
 def _decimals(number: str) -> int:
@@ -45,7 +49,10 @@ def _decimals(number: str) -> int:
 
 
 def _significant_digits(number: str) -> int:
-    return len(number.replace("-", "").replace(".", "").lstrip("0"))
+    """Significant digits of a printed number; an integer's trailing zeros are rounding
+    ("730" is two digits, printed to the tens)."""
+    digits = number.replace("-", "").replace(".", "").lstrip("0")
+    return len(digits if "." in number else digits.rstrip("0")) or 1
 
 
 def test_report_has_every_section_in_order(run: tuple[Path, dict[str, Any]]) -> None:
@@ -54,7 +61,7 @@ def test_report_has_every_section_in_order(run: tuple[Path, dict[str, Any]]) -> 
     positions = [report.find(section) for section in SECTIONS]
     assert all(p >= 0 for p in positions), dict(zip(SECTIONS, positions, strict=True))
     assert positions == sorted(positions), "sections out of order"
-    run_info = report[positions[0] : positions[1]]
+    run_info = report[positions[1] : positions[2]]
     expected = (
         "**Seeds**: [11, 12]",
         "**Model tier**: `hydraulic`",
@@ -72,8 +79,10 @@ def test_the_release_angle_is_not_shown_where_it_is_every_policys(run) -> None:
     """A's payload starts at 45°: its peak |q4| is that angle for every policy (44.8°), so its
     table drops the column and says so; B starts at rest and keeps it."""
     out, results = run
-    peaks = {c["peak_pendulum_angle_deg"] for c in results["cells"]}
+    paper = ("none", "analytic-nocomp", "analytic")  # the agent and lqr-kf differ by < 1°
+    peaks = {c["peak_pendulum_angle_deg"] for c in results["cells"] if c["policy"] in paper}
     assert max(peaks) - min(peaks) < 0.1 and min(peaks) > 44.0  # the release angle, all alike
+    assert min(c["peak_pendulum_angle_deg"] for c in results["cells"]) > 44.0
     assert "peak_pendulum_angle_deg" not in [m.name for m in summary.scenario_metrics("A")]
     assert "peak_pendulum_angle_deg" in [m.name for m in summary.scenario_metrics("B")]
     section = (out / "report.md").read_text().split(f"## Scenario {SCENARIO}")[1]
@@ -85,7 +94,7 @@ def test_the_release_angle_is_not_shown_where_it_is_every_policys(run) -> None:
 def test_report_defines_every_policy_and_metric(run: tuple[Path, dict[str, Any]]) -> None:
     out, _ = run
     report = (out / "report.md").read_text()
-    for policy in POLICIES:
+    for policy in BUILTIN_POLICIES:
         assert f"- `{policy}`: {BUILTIN_DESCRIPTIONS[policy]}" in report
     glossary = report[report.find("## Metrics") : report.find("## How to read")]
     for info in summary.METRICS:
@@ -205,7 +214,7 @@ def test_normalised_score_is_zero_for_the_zero_action_one_for_the_baseline(
     cells = [c for c in results["cells"] if c["policy"] in ("none", "analytic-nocomp", "analytic")]
     means = {
         p: np.mean([c["rms_pendulum_angle_deg"] for c in cells if c["policy"] == p])
-        for p in POLICIES
+        for p in ("none", "analytic-nocomp", "analytic")
     }
     expected = (means["none"] - means["analytic-nocomp"]) / (means["none"] - means["analytic"])
     assert scores["analytic-nocomp"].mean == pytest.approx(expected, rel=1e-9)

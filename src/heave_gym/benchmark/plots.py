@@ -84,6 +84,9 @@ REFERENCE_TRACE = {"color": "#555555", "lw": 1.2, "ls": (0, (1, 1.5))}
 """The tool point's reference trajectory in the time series (dotted)."""
 LABEL_CHARACTERS = 24
 """Longest policy label in a figure."""
+NEAR_ZERO = 0.25
+"""A linear axis of non-negative values whose smallest is below this share of the largest
+starts at 0 (no negative ticks for a quantity that cannot be negative)."""
 DECADES_FOR_LOG = 30.0
 """A metric whose values span at least this ratio is drawn on a log axis."""
 TITLE_CHARACTERS = 120
@@ -220,6 +223,11 @@ def _scale_axis(axis: Any, stats: Sequence[GroupStatistic]) -> str:
         return "linear"
     nonzero = values[values > 0]
     if nonzero.size < 2 or nonzero.max() / nonzero.min() < DECADES_FOR_LOG:
+        top = float(values.max())
+        if top == 0.0:  # all zero: an axis of non-negative values from 0
+            axis.set_xlim(-0.02, 1.0)
+        elif values.min() < NEAR_ZERO * top:  # from 0, no negative ticks
+            axis.set_xlim(-0.02 * top, 1.05 * top)
         return "linear"
     high = float(nonzero.max()) * 2
     if (values > 0).all():
@@ -232,18 +240,21 @@ def _scale_axis(axis: Any, stats: Sequence[GroupStatistic]) -> str:
     return "symlog"
 
 
-RATIO_TICKS = (1.0, 2.0, 5.0)
-"""The ratio axis' ticks in each decade (0.1×, 0.2×, 0.5×, 1×, 2×, 5×, 10×, ...)."""
+RATIO_TICKS = ((2.0, (1.0, 2.0, 5.0)), (3.5, (1.0, 3.0)), (math.inf, (1.0,)))
+"""The ratio axis' ticks in each decade by the decades it spans: up to 2 decades 0.5×, 1×,
+2×, 5×; up to 3.5 decades 1×, 3×, 10×; beyond, the powers of ten (labels never crowd)."""
 
 
 def _ratio_axis(axis: Any, low: float, high: float) -> None:
-    """A log axis of ratios from ``low`` to ``high``, ticks at :data:`RATIO_TICKS` of each
-    decade labelled "0.5×", no minor labels (they crowd an axis spanning less than a decade)."""
+    """A log axis of ratios from ``low`` to ``high``, ticks from :data:`RATIO_TICKS` labelled
+    "0.5×", no minor labels (they crowd an axis spanning less than a decade)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+    decades = math.log10(high / low)
+    subs = next(subs for most, subs in RATIO_TICKS if decades <= most)
     axis.set_xscale("log")
     axis.set_xlim(low, high)
-    axis.xaxis.set_major_locator(LogLocator(base=10.0, subs=RATIO_TICKS))
+    axis.xaxis.set_major_locator(LogLocator(base=10.0, subs=subs))
     axis.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}×"))
     axis.xaxis.set_minor_formatter(NullFormatter())
 
@@ -277,6 +288,7 @@ def summary_figure(
     height = max(len(run_groups(policies_on[s])) for s in scenarios) * 0.4 + 1.3
     fig = plt.figure(figsize=(12.0, height * rows + 0.8), layout="constrained")
     grid = fig.add_gridspec(rows, 2)
+    any_ratio = False
     for row, scenario in enumerate(scenarios):
         info = metric_info(primary[scenario])
         names, stats = _group_rows(records, scenario, policies_on[scenario], info.name)
@@ -285,6 +297,7 @@ def summary_figure(
             ratio = group_ratio(records, scenario, runs, info.name)
             if ratio is not None:
                 ratios[group] = ratio
+        any_ratio |= bool(ratios)
         metric_axis = fig.add_subplot(grid[row, 1] if ratios else grid[row, :])
         if ratios:
             ratio_axis = fig.add_subplot(grid[row, 0])
@@ -305,8 +318,14 @@ def summary_figure(
         if BASELINE in names:
             reference = stats[names.index(BASELINE)].centre
             metric_axis.axvline(reference, color=REFERENCE_COLOURS[BASELINE], lw=1, ls="--")
-    _title(fig, f"Summary per scenario. Left: {RATIO_MEANING}. Right: the primary metric "
-           f"itself (dashed line: `{BASELINE}`). {INTERVAL_MEANING}.", size=9)  # fmt: skip
+    interval = f"{INTERVAL_MEANING[0].upper()}{INTERVAL_MEANING[1:]}."
+    if any_ratio:
+        text = (f"Summary per scenario. Left: {RATIO_MEANING}. Right: the primary metric itself "
+                f"(dashed line: {BASELINE}). {interval}")  # fmt: skip
+    else:
+        text = (f"Summary per scenario: the primary metric per policy ({BASELINE} did not run, "
+                f"so no ratio to it). {interval}")  # fmt: skip
+    _title(fig, text, size=9)
     name = "summary.png"
     save_figure(fig, out / name)
     plt.close(fig)
@@ -443,7 +462,7 @@ def metrics_figure(
             axis.set_title(info.label, fontsize=9)
         _point_chart(axis, names, stats, styles)
         scale = _scale_axis(axis, stats)
-        unit = info.unit if info.unit != "-" else "dimensionless"
+        unit = {"-": "dimensionless", "°": "degrees (°)"}.get(info.unit, info.unit)
         axis.set_xlabel(f"{unit}" + (f", {scale} scale" if scale != "linear" else ""), fontsize=8)
         axis.tick_params(labelsize=8)
     for axis in list(axes.flat)[len(shown) :]:
