@@ -24,8 +24,8 @@ import pytest
 
 from heave_gym import benchmark
 from heave_gym.benchmark import plots, summary
+from heave_gym.benchmark.cells import Cell
 from heave_gym.benchmark.report import ANSWER_HEADER, render_report
-from heave_gym.benchmark.run import Cell
 from heave_gym.benchmark.statistics import results_document
 from heave_gym.evaluation import BUILTIN_POLICIES
 

@@ -19,7 +19,8 @@ model with sensor noise, and writes to ``reports/latest/``:
   scenario (best marked only among policies that attempt the task and only outside the
   intervals) and the PNG figures.
 
-Modules: :mod:`~heave_gym.benchmark.run` (cells, execution, resume),
+Modules: :mod:`~heave_gym.benchmark.cells` (what a run evaluates, its cells),
+:mod:`~heave_gym.benchmark.run` (execution, resume),
 :mod:`~heave_gym.benchmark.policies`, :mod:`~heave_gym.benchmark.statistics` (the results
 document), :mod:`~heave_gym.benchmark.report`, :mod:`~heave_gym.benchmark.plots`,
 :mod:`~heave_gym.benchmark.logs` (training logs) and :mod:`~heave_gym.benchmark.cli`. Policy
@@ -29,16 +30,10 @@ loading, rollouts, statistics and result files are :mod:`heave_gym.evaluation`, 
 
 from __future__ import annotations
 
+from heave_gym.benchmark.cells import BenchmarkConfig, BenchmarkError, Cell
 from heave_gym.benchmark.cli import main
 from heave_gym.benchmark.logs import read_progress
-from heave_gym.benchmark.run import (
-    DEFAULT_OUT,
-    BenchmarkConfig,
-    BenchmarkError,
-    Cell,
-    run_benchmark,
-    run_cell,
-)
+from heave_gym.benchmark.run import DEFAULT_OUT, run_benchmark, run_cell
 from heave_gym.evaluation import (
     BUILTIN_POLICIES,
     EVALUATION_SEEDS,

@@ -28,10 +28,11 @@ import sys
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from heave_gym.benchmark.cells import BenchmarkConfig, Cell
 from heave_gym.benchmark.logs import read_progress
 from heave_gym.benchmark.summary import (
     INTERVAL_MEANING,
@@ -48,9 +49,6 @@ from heave_gym.benchmark.summary import (
 )
 from heave_gym.evaluation import BASELINE, write_atomic
 from heave_gym.metrics import SETTLING_BAND
-
-if TYPE_CHECKING:
-    from heave_gym.benchmark.run import BenchmarkConfig
 
 __all__ = [
     "LEARNING_CURVES",
@@ -94,9 +92,7 @@ TITLE_CHARACTERS = 120
 
 
 def cell_key(policy: str, scenario: str, seed: int, model: str = "hydraulic") -> str:
-    """The file stem of a cell's series (as :attr:`heave_gym.benchmark.run.Cell.series_key`)."""
-    from heave_gym.benchmark.run import Cell
-
+    """The file stem of a cell's series (as :attr:`heave_gym.benchmark.cells.Cell.series_key`)."""
     return Cell(policy, scenario, seed, model=model).series_key
 
 

@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from heave_gym.benchmark.cells import env_id_of
 from heave_gym.benchmark.policies import agent_staleness
 from heave_gym.benchmark.summary import (
     INTERVAL_MEANING,
@@ -277,7 +278,6 @@ def _answer_section(records: Sequence[Mapping[str, Any]], config: Any, stale: se
 
 
 def _scenario_line(scenario: str, primary: str) -> str:
-    from heave_gym.benchmark.run import env_id_of
     from heave_gym.envs import load_scenario
 
     definition = load_scenario(scenario)

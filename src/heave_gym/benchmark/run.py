@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import hashlib
 import io
 import json
@@ -28,13 +27,18 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import heave_gym
+from heave_gym.benchmark.cells import (
+    BenchmarkConfig,
+    BenchmarkError,
+    Cell,
+    env_id_of,
+)
 from heave_gym.benchmark.logs import read_progress
 from heave_gym.benchmark.plots import learning_curves, make_plots
 from heave_gym.benchmark.policies import (
@@ -49,7 +53,6 @@ from heave_gym.benchmark.statistics import results_csv, results_document
 from heave_gym.benchmark.summary import primary_metrics, split_records
 from heave_gym.benchmark.video import check_video, make_videos
 from heave_gym.evaluation import (
-    BUILTIN_POLICIES,
     UsageError,
     check_model_spaces,
     check_seeds,
@@ -59,10 +62,9 @@ from heave_gym.evaluation import (
     load_model_file,
     model_path,
     output_problem,
-    pretrained_agents,
     write_atomic,
 )
-from heave_gym.evaluation.splits import DEFAULT_SPLITS, load_splits, split_env_kwargs
+from heave_gym.evaluation.splits import load_splits
 from heave_gym.evaluation.trained_env import env_identity
 from heave_gym.metrics import (
     PLATFORM_MOTIONS,
@@ -93,105 +95,10 @@ SERIES_KEYS = ("time", "tool_point", "tool_point_ref", "pendulum_angle", *PLATFO
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMBA_NUM_THREADS")  # fmt: skip
 """Read by torch, BLAS and numba when a worker imports them: set before the worker starts."""
-DEFAULT_MODEL = "hydraulic"
-"""The model tier a benchmark runs at unless told (``--model``)."""
-PATH_HASH_CHARACTERS = 12
-"""Hex digits of a model path's hash in its cells' names (48 bits)."""
-PATH_STEM_CHARACTERS = 60
-"""Longest readable part of a model path in its cells' names (a file name has 255 bytes)."""
 PARENT_POLL = 0.5
 """Seconds between a worker's checks that its parent is alive."""
 STOP_TIMEOUT = 5.0
 """Seconds a stopped worker is given to exit after SIGTERM before it is killed."""
-
-
-class BenchmarkError(UsageError):
-    """Bad benchmark input, reported as one line before any rollout."""
-
-
-def _safe(text: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)
-
-
-@functools.cache
-def _path_stem(policy: str, cwd: str) -> str:
-    path = Path(cwd, model_path(policy) or policy).resolve()  # a run folder: its model.zip
-    digest = hashlib.sha256(str(path).encode()).hexdigest()[:PATH_HASH_CHARACTERS]
-    return f"{_safe(f'{path.parent.name}_{path.name}')[-PATH_STEM_CHARACTERS:]}+{digest}"
-
-
-def policy_stem(policy: str) -> str:
-    """A policy's part of a cell file's name: a built-in's or a shipped agent's name as it is;
-    for a model path, the model file's folder and name (``x_model.zip``, at most
-    :data:`PATH_STEM_CHARACTERS`), ``+`` and a short hash of its resolved path, so two model
-    files never share a name (``k/x/model.zip`` and ``k/x_model.zip`` once both flattened to
-    ``k_x_model.zip``) and two spellings of one file share it."""
-    if policy in BUILTIN_POLICIES or policy in pretrained_agents():
-        return policy
-    return _path_stem(policy, os.getcwd())
-
-
-@dataclass(frozen=True)
-class Cell:
-    """One rollout: a policy on a scenario with a seed, in a robustness split, at a model
-    tier."""
-
-    policy: str
-    scenario: str
-    seed: int
-    split: str = DEFAULT_SPLITS[0]
-    model: str = DEFAULT_MODEL
-    trust_pickled: bool = False  # BenchmarkConfig.trust_pickled_agents, for the worker
-
-    @property
-    def key(self) -> str:
-        """The cell file's name: ``policy__scenario__seed`` (the policy as
-        :func:`policy_stem`), ``__split`` appended for a split other than nominal and
-        ``__model`` for a tier other than hydraulic (so the nominal hydraulic cells of
-        earlier runs keep their names, and the two tiers' cells share a folder)."""
-        split = "" if self.split == DEFAULT_SPLITS[0] else f"__{self.split}"
-        tier = "" if self.model == DEFAULT_MODEL else f"__{self.model}"
-        return f"{policy_stem(self.policy)}__{self.scenario}__{self.seed}{split}{tier}"
-
-    @property
-    def env_kwargs(self) -> dict[str, Any]:
-        """The env arguments the cell runs with: the policy's own with the split laid over
-        them (:mod:`heave_gym.evaluation.splits`), at the cell's model tier."""
-        own = split_env_kwargs([self.split], self.scenario, agent_env_kwargs(self.policy))
-        return {**own[self.split], "model": self.model}
-
-    @property
-    def series_key(self) -> str:
-        """The ``series/`` file's name: only the first split keeps series, so no split (the
-        tier stays: each tier's plots draw its own series)."""
-        return dataclasses.replace(self, split=DEFAULT_SPLITS[0]).key
-
-
-@dataclass(frozen=True)
-class BenchmarkConfig:
-    """What a benchmark run evaluates."""
-
-    scenarios: tuple[str, ...]
-    policies: tuple[str, ...]
-    seeds: tuple[int, ...]
-    model: str = DEFAULT_MODEL
-    splits: tuple[str, ...] = DEFAULT_SPLITS
-    trust_pickled_agents: bool = False  # load a model only unpickling rebuilds (its code runs)
-
-    def cells(self) -> list[Cell]:
-        """Every (split, policy, scenario, seed); a trained agent runs only on its own
-        scenario, every policy on every split."""
-        return [
-            Cell(policy, scenario, seed, split, self.model, self.trust_pickled_agents)
-            for split in self.splits
-            for scenario in self.scenarios
-            for policy in self.policies_on(scenario)
-            for seed in self.seeds
-        ]
-
-    def policies_on(self, scenario: str) -> list[str]:
-        """The policies that run on ``scenario``."""
-        return [p for p in self.policies if agent_scenario(p) in (None, scenario)]
 
 
 # --- validation -----------------------------------------------------------------------------
@@ -300,14 +207,6 @@ def validate(config: BenchmarkConfig, out: Path, jobs: int = 1) -> None:
             f"--scenarios {list(config.scenarios)}; it has no cell",
             file=sys.stderr,
         )
-
-
-def env_id_of(scenario: str) -> str:
-    """The registered env id of a scenario name."""
-    for env_id, name in SCENARIO_OF_ID.items():
-        if name == scenario:
-            return env_id
-    raise BenchmarkError(f"unknown scenario {scenario!r}")
 
 
 # --- what determines a cell -----------------------------------------------------------------

@@ -13,17 +13,15 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from heave_gym.benchmark.cells import BenchmarkConfig, env_id_of
 from heave_gym.benchmark.policies import agent_env_kwargs, agent_staleness, make_policy
 from heave_gym.benchmark.summary import normalised_scores, primary_metrics
 from heave_gym.evaluation import BASELINE, BUILTIN_POLICIES, UsageError, write_atomic
 from heave_gym.metrics import record_episode
-
-if TYPE_CHECKING:
-    from heave_gym.benchmark.run import BenchmarkConfig
 
 __all__ = [
     "VIDEO_FPS",
@@ -103,8 +101,6 @@ def render_frames(
     second of simulated time, for at most ``seconds`` (``trust_pickled``: see
     :func:`heave_gym.benchmark.policies.make_policy`)."""
     import gymnasium as gym
-
-    from heave_gym.benchmark.run import env_id_of
 
     env = gym.make(
         env_id_of(scenario),
