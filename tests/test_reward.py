@@ -102,10 +102,14 @@ FAMILY: dict[str, dict | None] = {
 """Eight controllers per scenario: the built-ins, the reference and weakened variants of the
 paper's controller (``AnalyticController(env, analytic={...})``)."""
 FAMILY_SEEDS = [1000, 1001, 1002, 1003, 1004]
-KNOWN_MISRANKED = {"Vessel": {("tracking.kp x0.5", "tracking.kp x2")}}
-"""The pair the return still orders against the primary metric (docs/protocol.md §3): on
-Vessel kp = 4.0 is better on most seeds (the mean of per-seed RMS payload errors) but worse on
-the two roughest, which dominate the return's sum of squares."""
+KNOWN_MISRANKED = {
+    "A": {("tracking.kp x2", "lqr.filter_hz 0.5")},
+    "B": {("tracking.kp x2", "lqr.filter_hz 0.5")},
+}
+"""The pairs the return still orders against the primary metric on the round-3 plant
+(docs/protocol.md §3): on A and B the 0.5 Hz payload filter leaves less of the metric than
+``tracking.kp`` x2 but earns about 1 % less return (A: 1.39° vs 3.15°, 14 028 vs 14 156; B: 4.49
+vs 5.01 mm, returns equal to 0.01 %)."""
 
 
 def _family(
