@@ -1,8 +1,9 @@
 """What a new user waits for: the README's "Use" snippet and the main job, cold and warm.
 
 A fresh machine has an empty numba cache, so its first process compiles every physics kernel
-it touches. This script copies the installed ``heave_gym`` package into a temporary folder
-without any cache (a fresh install, as far as numba can tell), then times in new processes:
+it touches. This script copies the installed ``heave_gym`` package (with its configs, as a
+wheel holds them) into a temporary folder without any cache (a fresh install, as far as numba
+can tell), then times in new processes:
 
 1. ``use``: the README's "Use" snippet (``gym.make``, ``reset``, one ``step`` of
    ``HeaveCrane-ScenarioC-v0``), cold (the copy's first process) and warm (the next one);
@@ -44,10 +45,13 @@ def fresh_copy(into: Path) -> Path:
     """A copy of the installed package under ``into/src`` with no numba or bytecode cache;
     the path to put first on ``PYTHONPATH``."""
     import heave_gym
+    from heave_gym.params import config_dir
 
     source = Path(heave_gym.__file__).resolve().parent
     target = into / "src" / "heave_gym"
     shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__"))
+    if not (target / "configs").is_dir():  # a checkout: the configs ship inside, as in a wheel
+        shutil.copytree(config_dir(), target / "configs")
     return into / "src"
 
 

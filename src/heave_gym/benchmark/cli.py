@@ -12,8 +12,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from heave_gym.benchmark.cells import DEFAULT_MODEL, BenchmarkConfig
 from heave_gym.benchmark.policies import SCENARIO_OF_ID
-from heave_gym.benchmark.run import DEFAULT_MODEL, DEFAULT_OUT, BenchmarkConfig, run_benchmark
+from heave_gym.benchmark.run import DEFAULT_OUT, run_benchmark
 from heave_gym.envs import MODEL_TIERS
 from heave_gym.evaluation import (
     BUILTIN_POLICIES,
