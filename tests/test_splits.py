@@ -61,8 +61,8 @@ def test_benchmark_runs_every_policy_on_every_split(tmp_path: Path) -> None:
     # the tier follows the split in a cell's name (a kinematic run keeps its own cells)
     assert names == sorted(f"{p}__A__{s}{suffix}__kinematic" for p in ("none", "analytic")
                            for s in (11, 12) for suffix in ("", "__ood"))  # fmt: skip
-    ood = json.loads((tmp_path / "cells" / "analytic__A__11__ood.json").read_text())
-    nominal = json.loads((tmp_path / "cells" / "analytic__A__11.json").read_text())
+    ood = json.loads((tmp_path / "cells" / "analytic__A__11__ood__kinematic.json").read_text())
+    nominal = json.loads((tmp_path / "cells" / "analytic__A__11__kinematic.json").read_text())
     assert ood["_identity"]["split"] == "ood" and ood["split"] == "ood"
     ranges = ood["_identity"]["env_settings"]["randomize_ranges"]
     assert ranges["pendulum.mass"] == [3.5, 3.5]  # the plant, not the design rig

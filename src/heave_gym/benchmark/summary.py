@@ -465,16 +465,8 @@ def _score_matrix(
     zero: float, baseline: float,
 ) -> np.ndarray | None:  # fmt: skip
     """(runs, episodes) normalised scores; None when the runs do not share their seeds."""
-    rows, seeds = [], None
-    for policy in runs:
-        run_seeds, values = _values(records, scenario, policy, metric)
-        if not values:
-            continue
-        if seeds is not None and run_seeds != seeds:
-            return None
-        seeds = run_seeds
-        rows.append(normalise(values, zero, baseline))
-    return np.array(rows) if rows else None
+    matrix = _group_matrix(records, scenario, runs, metric)
+    return None if matrix is None else normalise(matrix, zero, baseline)
 
 
 def _ratio_matrix(
