@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from heave_gym.evaluation.choices import EXECUTORS
+
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = ROOT / "src" / "heave_gym" / "pretrained"
 RUNS = ROOT / "runs" / "pretrained"
@@ -162,7 +164,6 @@ def run_all(
     that failed. ``extra`` arguments are appended to every run's command (smoke tests: a
     ``--timesteps`` cap; not the protocol)."""
     commands = {job.name: [*command(job, runs=runs, budget=budget), *extra] for job in jobs}
-    by_name = {job.name: job for job in jobs}
     failed = 0
 
     def finished(name: str, code: int) -> None:
@@ -184,13 +185,13 @@ def run_all(
             finished(name, code)
         return failed
     if executor != "local":
-        raise ValueError(f"executor = {executor!r}: expected 'local' or 'ray'")
+        raise ValueError(f"executor = {executor!r}: expected one of {list(EXECUTORS)}")
     pending = list(commands)
     running: dict[subprocess.Popen[bytes], str] = {}
     while pending or running:
         while pending and len(running) < parallel:
             name = pending.pop(0)
-            print(f"training {by_name[name].name}", flush=True)
+            print(f"training {name}", flush=True)
             running[subprocess.Popen(commands[name], env=_environment(), cwd=ROOT)] = name
         for process in [p for p in running if p.poll() is not None]:
             finished(running.pop(process), process.returncode)
@@ -206,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--dry-run", action="store_true", help="list the missing runs only")
     parser.add_argument("--write-manifest", action="store_true",
                         help="only rewrite the shipped agents' manifest")  # fmt: skip
-    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+    parser.add_argument("--executor", choices=EXECUTORS, default=EXECUTORS[0],
                         help="local processes (default) or one Ray task of one CPU per run "
                         "(extra distributed)")  # fmt: skip
     parser.add_argument("--address", default=None,

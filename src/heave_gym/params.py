@@ -33,6 +33,9 @@ from pydantic_core import PydanticCustomError
 __all__ = [
     "CylinderParams",
     "Integer",
+    "KalmanNoise",
+    "LQRKFParams",
+    "LQRKFWeights",
     "NonNegative",
     "Positive",
     "Real",
@@ -41,6 +44,8 @@ __all__ = [
     "config_dir",
     "format_validation_error",
     "load_analytic",
+    "load_controller_config",
+    "load_lqr_kf",
     "load_rig",
     "load_servo",
     "load_yaml",
@@ -513,6 +518,31 @@ class AnalyticParams(_Frozen):
     residual_speed_limit: Positive
 
 
+class LQRKFWeights(_Frozen):
+    """Bryson's-rule bounds of the x-direction LQR (lqr_kf.yaml's ``lqr``)."""
+
+    error_max: Positive  # m
+    error_rate_max: Positive  # m/s
+    angle_max: Positive  # rad
+    rate_max: Positive  # rad/s
+    accel_max: Positive  # m/s²
+    velocity_limit: Positive  # m/s
+
+
+class KalmanNoise(_Frozen):
+    """Process noise of the pendulum's Kalman filter (lqr_kf.yaml's ``kalman``)."""
+
+    accel_noise: Positive  # m/s²
+    bias_drift: Positive  # rad per control period
+
+
+class LQRKFParams(_Frozen):
+    """``configs/controllers/lqr_kf.yaml``: the LQR weights and the filter's process noise."""
+
+    lqr: LQRKFWeights
+    kalman: KalmanNoise
+
+
 def config_dir() -> Path:
     """The folder holding ``rig/``, ``scenarios/``, ``controllers/``, ``agents/`` and
     ``splits.yaml``: the checkout's top-level ``configs/`` (the source of truth, what a user
@@ -658,9 +688,11 @@ def load_rig(overrides: Mapping[str, Any] | str | Path | None = None) -> RigPara
 _Model = TypeVar("_Model", bound=BaseModel)
 
 
-def _load_controller(
+def load_controller_config(
     model: type[_Model], file: str, overrides: Mapping[str, Any] | str | Path | None
 ) -> _Model:
+    """``configs/controllers/<file>`` validated as ``model``, with ``overrides`` (a nested
+    mapping or a YAML path) merged; a bad value raises ``ValueError`` naming the field."""
     base = load_yaml(config_dir() / "controllers" / file)
     if overrides is not None:
         extra = load_yaml(overrides) if isinstance(overrides, (str, Path)) else overrides
@@ -673,12 +705,18 @@ def _load_controller(
 
 def load_servo(overrides: Mapping[str, Any] | str | Path | None = None) -> ServoParams:
     """Load ``configs/controllers/servo.yaml`` with ``overrides`` merged (as :func:`load_rig`)."""
-    return _load_controller(ServoParams, "servo.yaml", overrides)
+    return load_controller_config(ServoParams, "servo.yaml", overrides)
 
 
 def load_analytic(overrides: Mapping[str, Any] | str | Path | None = None) -> AnalyticParams:
     """Load ``configs/controllers/analytic.yaml`` with ``overrides`` merged."""
-    return _load_controller(AnalyticParams, "analytic.yaml", overrides)
+    return load_controller_config(AnalyticParams, "analytic.yaml", overrides)
+
+
+def load_lqr_kf(overrides: Mapping[str, Any] | str | Path | None = None) -> LQRKFParams:
+    """Load ``configs/controllers/lqr_kf.yaml`` (the ``lqr-kf`` reference) with ``overrides``
+    merged."""
+    return load_controller_config(LQRKFParams, "lqr_kf.yaml", overrides)
 
 
 _NOMINAL: RigParams | None = None

@@ -64,6 +64,7 @@ from heave_gym.evaluation import (
     output_problem,
     write_atomic,
 )
+from heave_gym.evaluation.choices import EXECUTORS
 from heave_gym.evaluation.splits import load_splits
 from heave_gym.evaluation.trained_env import env_identity
 from heave_gym.metrics import (
@@ -521,7 +522,7 @@ def _execute(
         refs = [(args[0], remote.remote(args)) for args in jobs_args]
         return ((cell, ray.get(ref)) for cell, ref in refs)
     if executor != "local":
-        raise BenchmarkError(f"--executor {executor!r}: expected 'local' or 'ray'")
+        raise BenchmarkError(f"--executor {executor!r}: expected one of {list(EXECUTORS)}")
     if jobs <= 1:
         return ((args[0], _run_cell_job(args)) for args in jobs_args)
     return _pooled(jobs_args, jobs, threads)

@@ -37,67 +37,12 @@ from typing import Any
 
 import control
 import numpy as np
-from pydantic import BaseModel, ConfigDict, PositiveFloat, ValidationError
 
 from heave_gym.control.control_laws import pendulum_state_space
 from heave_gym.controllers.analytic import AnalyticController, _resolve_task
-from heave_gym.params import (
-    RigParams,
-    config_dir,
-    format_validation_error,
-    load_yaml,
-    merge_overrides,
-)
+from heave_gym.params import LQRKFParams, RigParams, load_lqr_kf
 
 __all__ = ["LQRKFController", "LQRKFDesign", "LQRKFParams", "design_lqr_kf", "load_lqr_kf"]
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class LQRWeights(_Frozen):
-    """Bryson's-rule bounds of the x-direction LQR (lqr_kf.yaml's ``lqr``)."""
-
-    error_max: PositiveFloat  # m
-    error_rate_max: PositiveFloat  # m/s
-    angle_max: PositiveFloat  # rad
-    rate_max: PositiveFloat  # rad/s
-    accel_max: PositiveFloat  # m/s²
-    velocity_limit: PositiveFloat  # m/s
-
-
-class KalmanNoise(_Frozen):
-    """Process noise of the pendulum's Kalman filter (lqr_kf.yaml's ``kalman``)."""
-
-    accel_noise: PositiveFloat  # m/s²
-    bias_drift: PositiveFloat  # rad per control period
-
-
-class LQRKFParams(_Frozen):
-    """``configs/controllers/lqr_kf.yaml``: the LQR weights and the filter's process noise."""
-
-    lqr: LQRWeights
-    kalman: KalmanNoise
-
-
-def load_lqr_kf(overrides: Mapping[str, Any] | None = None) -> LQRKFParams:
-    """``configs/controllers/lqr_kf.yaml`` with ``overrides`` (a nested mapping) merged.
-
-    Raises
-    ------
-    ValueError
-        Naming the field, for an unknown key or a value out of range.
-    """
-    data = load_yaml(config_dir() / "controllers" / "lqr_kf.yaml")
-    if overrides is not None:
-        if not isinstance(overrides, Mapping):
-            raise ValueError(f"lqr_kf = {overrides!r}: expected None or a mapping of overrides")
-        data = merge_overrides(data, overrides, "lqr_kf")
-    try:
-        return LQRKFParams.model_validate(data)
-    except ValidationError as error:
-        raise ValueError(format_validation_error(error, "lqr_kf.yaml parameters")) from None
 
 
 @dataclass(frozen=True)

@@ -65,7 +65,6 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self._renderer: Any = None
         self._trace: deque[tuple[float, float]] = deque(maxlen=TRACE_LENGTH)
-        self._closed = False
         self._stopped: str | None = None  # why step() needs a reset first (the task: before one)
 
     def observation_table(self) -> str:
@@ -81,7 +80,6 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         self.task.reset_row(0, self.np_random)
         self._trace.clear()
         self._stopped = None
-        self._closed = False
         info = self.task.row_info(0)
         if self.render_mode == "human":
             self.render()
@@ -125,7 +123,6 @@ class HeaveCraneEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        self._closed = True
         self._stopped = "after close()"
 
 

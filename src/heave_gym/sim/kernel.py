@@ -247,6 +247,14 @@ def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.nda
     trig[4], trig[5] = _rotate(trig0[4], trig0[5], x[3], xs[3])
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _hinge_damping(p: np.ndarray, x: np.ndarray) -> float:
+    """The hinge's damping torque (N m): b_C times the payload's rate relative to the link it
+    hangs from, q̇4 − (q̇1 − q̇2) (q1 − q2 is the telescope's angle; docs/model.md §4.2), one
+    definition for both tiers."""
+    return p[P_SW_DAMPING] * p[P_BC] * (x[S_QD + 3] - x[S_QD] + x[S_QD + 1])
+
+
 # Not inlined into _advance_row by numba (inline="always" copies its IR into each of RK4's four
 # stages): a call passes each array as seven words and spills the caller's registers, a few %
 # of a control step, but the inlined copies made the first compile of a fresh install take
@@ -348,9 +356,8 @@ def _hydraulic_rates(
         ud = x[S_UD + j]
         dx[S_U + j] = ud
         dx[S_UD + j] = wv * wv * (cmd[j] - x[S_U + j]) - 2.0 * zv * wv * ud
-    # the hinge damps the payload's rate relative to the link it hangs from (q1 − q2 is the
-    # telescope's angle), and its reaction acts on that link (docs/model.md §4.2)
-    hinge = p[P_SW_DAMPING] * p[P_BC] * (x[S_QD + 3] - x[S_QD] + x[S_QD + 1])
+    # the hinge's reaction acts on the link the payload hangs from (docs/model.md §4.2)
+    hinge = _hinge_damping(p, x)
     rhs[0] += hinge
     rhs[1] -= hinge
     rhs[3] = -hinge - rhs[3]
@@ -453,7 +460,7 @@ def _kinematic_rates(
     dx[3] = x[S_QD + 3]
     dx[S_QD + 3] = (
         -(
-            p[P_SW_DAMPING] * p[P_BC] * (x[S_QD + 3] - x[S_QD] + x[S_QD + 1])
+            _hinge_damping(p, x)  # no reaction: the kinematic tier prescribes the crane
             + mc * (fy + a2) * lc * s4
             + mc * (a1 + fx) * lc * c4
         )
