@@ -102,14 +102,11 @@ FAMILY: dict[str, dict | None] = {
 """Eight controllers per scenario: the built-ins, the reference and weakened variants of the
 paper's controller (``AnalyticController(env, analytic={...})``)."""
 FAMILY_SEEDS = [1000, 1001, 1002, 1003, 1004]
-KNOWN_MISRANKED = {
-    "A": {("tracking.kp x2", "lqr.filter_hz 0.5")},
-    "B": {("tracking.kp x2", "lqr.filter_hz 0.5")},
-}
-"""The pairs the return still orders against the primary metric on the round-3 plant
-(docs/protocol.md §3): on A and B the 0.5 Hz payload filter leaves less of the metric than
-``tracking.kp`` x2 but earns about 1 % less return (A: 1.39° vs 3.15°, 14 028 vs 14 156; B: 4.49
-vs 5.01 mm, returns equal to 0.01 %)."""
+KNOWN_MISRANKED: dict[str, set[tuple[str, str]]] = {}
+"""The pairs the return still orders against the primary metric: none since the ``payload``
+term and the wider ``stillness`` bonus (docs/protocol.md §3; on the round-3 plant, before them,
+A and B each misranked ``tracking.kp`` x2 against the 0.5 Hz payload filter). Kept so that a
+known exception is stated, not skipped, if a change of the plant brings one back."""
 
 
 def _family(

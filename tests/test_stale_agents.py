@@ -271,8 +271,9 @@ CHANGED_SINCE_TRAINING = (
 )
 """Env ids whose configuration changed after the shipped set was trained (issue 28): the reward
 gained the ``stillness`` bonus (paid on A; a zero-weight term elsewhere, but the reward weights
-are part of every env's identity), and C's and SeaState's primary metric became the RMS payload
-error (the scenario file is part of the identity). Their agents are stale until retrained."""
+are part of every env's identity) and the ``payload`` term, and C's and SeaState's primary
+metric became the RMS payload error (the scenario file is part of the identity). Their agents
+are stale until retrained."""
 
 
 def test_the_agents_trained_on_today_s_envs_are_current() -> None:

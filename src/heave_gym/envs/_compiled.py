@@ -25,6 +25,7 @@ from heave_gym.model.layout import (
     P_L2,
     P_LAT_IMU,
     P_LAT_MRU,
+    P_LC,
     P_SW_SENSING,
     S_PA,
     S_QD,
@@ -340,6 +341,13 @@ def post_step(
         terms[i, R.tracking] = -w[R.tracking] * (error / s[R.tracking]) ** 2
         terms[i, R.pendulum_angle] = -w[R.pendulum_angle] * (swing / s[R.pendulum_angle]) ** 2
         terms[i, R.pendulum_rate] = -w[R.pendulum_rate] * (swing_rate / s[R.pendulum_rate]) ** 2
+        # the payload's centre of mass P + L_C (sin q4, −cos q4) from its rest below the
+        # reference, with the nominal L_C as heave_gym.metrics.payload_error has it
+        length = nominal[P_LC]
+        payload_dx = tx + length * math.sin(swing) - rx
+        payload_dy = ty - length * math.cos(swing) - (ry - length)
+        payload2 = (payload_dx * payload_dx + payload_dy * payload_dy) / s[R.payload] ** 2
+        terms[i, R.payload] = -w[R.payload] * payload2
         terms[i, R.action] = -w[R.action] * a2 / dim
         terms[i, R.action_rate] = -w[R.action_rate] * da2 / dim
         paid = 1.0 if t >= w[STILLNESS_FROM] else 0.0  # in the scenario's residual window

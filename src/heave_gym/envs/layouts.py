@@ -194,17 +194,32 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
     # tracking); at 2 the return follows the angle (docs/protocol.md §3, tests/test_reward.py)
     RewardTerm("pendulum_angle", "−w (q4/s)², the true payload angle", 2.0, 0.5, "rad"),
     RewardTerm("pendulum_rate", "−w (q̇4/s)², the true payload rate", 0.1, 2.0, "rad/s"),
+    # issue 28: B's, C's, SeaState's and Vessel's primary metric is the RMS payload error, which
+    # the tool-point and angle terms see only in part (on B the 0.5 Hz payload filter leaves
+    # less of it than tracking.kp x2 at the same return to 0.01 %); w = 1 and s = 0.1 m as the
+    # tracking term's (docs/protocol.md §3)
+    RewardTerm(
+        "payload",
+        "−w (e_p/s)², e_p the payload's distance from its rest below the reference "
+        "(the metrics' payload error)",
+        1.0,
+        0.1,
+        "m",
+    ),
     RewardTerm("action", "−w ‖a‖²/n, a the clipped action of dimension n", 0.01),
     RewardTerm("action_rate", "−w ‖a − a_prev‖²/n", 0.05),
     # issue 28: a bonus for a still payload from the scenario's residual_from on, only where
     # the primary metric is that residual swing (A): the swing after 5 s, which a reward summed
     # over the whole episode cannot see (docs/protocol.md §3). ≥ 0, so it never pays to end.
+    # s = 0.015 rad and w = 30 (were 0.01 and 20): on the round-3 plant a 0.5 Hz payload
+    # filter (1.4° left) earned less than tracking.kp x2 (3.1°) at 0.01 rad; 0.015-0.02 rad
+    # with w 20-40 ranks the family on seeds 1000-1004 and 1005-1009 (docs/protocol.md §3)
     RewardTerm(
         "stillness",
         "+w exp(−(q4/s)²) from the scenario's residual_from on, where its "
         "primary metric is a residual swing (else 0)",
-        20.0,
-        0.01,
+        30.0,
+        0.015,
         "rad",
     ),
     # Last: it reads the terms above but the stillness bonus. With w = 1 a step's reward is
