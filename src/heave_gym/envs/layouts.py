@@ -196,13 +196,14 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("pendulum_rate", "−w (q̇4/s)², the true payload rate", 0.1, 2.0, "rad/s"),
     # issue 28: B's, C's, SeaState's and Vessel's primary metric is the RMS payload error, which
     # the tool-point and angle terms see only in part (on B the 0.5 Hz payload filter leaves
-    # less of it than tracking.kp x2 at the same return to 0.01 %); w = 1 and s = 0.1 m as the
-    # tracking term's (docs/protocol.md §3)
+    # less of it than tracking.kp x2 at the same return to 0.01 %); s = 0.1 m as the tracking
+    # term's, w = 0.5: at 1 a payload released at 15° (C) started below the floor, where the
+    # reward has no gradient (docs/protocol.md §3)
     RewardTerm(
         "payload",
         "−w (e_p/s)², e_p the payload's distance from its rest below the reference "
         "(the metrics' payload error)",
-        1.0,
+        0.5,
         0.1,
         "m",
     ),
