@@ -1,7 +1,8 @@
-"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate [...]``.
+"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|dataset [...]``.
 
 ``benchmark`` is :mod:`heave_gym.benchmark`; ``train`` and ``evaluate`` are
-:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra).
+:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra);
+``dataset`` is :mod:`heave_gym.rl.datasets` (the ``datasets`` extra).
 """
 
 from __future__ import annotations
@@ -17,13 +18,17 @@ COMMANDS = {
     "benchmark": "heave_gym.benchmark.cli",
     "train": "heave_gym.rl.train",
     "evaluate": "heave_gym.rl.evaluate",
+    "dataset": "heave_gym.rl.datasets",
 }
 """Each command and the module whose ``main(argv)`` runs it."""
-NEEDS_RL = ("train", "evaluate")
+NEEDS_RL = ("train", "evaluate", "dataset")
+EXTRAS = {"dataset": "datasets"}
+"""The extra a command of :data:`NEEDS_RL` needs when it is not ``rl``."""
 SUMMARIES = {
     "benchmark": "every policy × scenario × seed, rolled out and reported",
     "train": "train an SB3 agent (extra rl); bound it with --cpu-budget SECONDS",
     "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
+    "dataset": "write Minari datasets of analytic and lqr-kf demonstrations (extra datasets)",
 }
 """One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
 options with their defaults."""
@@ -55,8 +60,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImportError as error:
         if command not in NEEDS_RL:
             raise
+        extra = EXTRAS.get(command, "rl")
         print(
-            f'heave-gym {command}: needs the rl extra (pip install "heave_gym[rl]"): {error}',
+            f'heave-gym {command}: needs the {extra} extra (pip install "heave_gym[{extra}]"): '
+            f"{error}",
             file=sys.stderr,
         )
         return 2
