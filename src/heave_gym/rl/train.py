@@ -24,6 +24,10 @@ with the hyperparameters of ``configs/agents/<algo>.yaml`` for the env id, and w
   hyperparameters, timesteps done, wall time, throughput and the final evaluation of agent
   and baseline.
 
+``--bc-from DATASET ...`` starts a new run from a policy behaviour-cloned on Minari datasets of
+demonstrations (:mod:`heave_gym.rl.bc`, :mod:`heave_gym.rl.datasets`; the fit is recorded in
+``metadata.json``'s ``behaviour_cloning``).
+
 ``--resume`` continues a run from its latest checkpoint (replay buffer included, the step
 count and the TensorBoard curve continuing) up to ``--timesteps`` in total. Bad input (an
 unknown algorithm or env id, a bad env argument or hyperparameter) stops with one line on
@@ -59,6 +63,7 @@ from heave_gym.evaluation import (
     write_atomic,
 )
 from heave_gym.evaluation.choices import EXECUTORS
+from heave_gym.rl.bc import DEFAULT_BC_EPOCHS, clone_from_datasets
 from heave_gym.rl.callbacks import (
     AtomicCheckpoint,
     BaselineEvalCallback,
@@ -122,6 +127,9 @@ class TrainOptions:
     progress_bar: bool = True
     verbose: int = 1
     command: Sequence[str] | None = None
+    bc_from: Sequence[str] | None = None
+    bc_epochs: int = DEFAULT_BC_EPOCHS
+    datasets_dir: str | Path | None = None
 
 
 @dataclass
@@ -157,6 +165,7 @@ class BuiltModel:
     evaluator: BaselineEvalCallback
     env_seed: int
     notes: list[str]
+    behaviour_cloning: dict[str, Any] | None = None
 
 
 @dataclass
@@ -337,6 +346,13 @@ def plan_run(options: TrainOptions) -> RunPlan:
         that overlap the benchmark's, an ``--out`` that holds a run already, is a file or is
         not writable, or a ``--resume`` without a run or checkpoint.
     """
+    if options.bc_from and options.resume:
+        raise UsageError(
+            "--bc-from with --resume: behaviour cloning starts a new run; a resumed run "
+            "continues from its checkpoint's weights"
+        )
+    if options.bc_from is not None and not options.bc_from:
+        raise UsageError("--bc-from: expected at least one dataset id or folder")
     out, stored = _stored_run(options)
     given = _resolved_identity(options, stored)
     algo, env_id = _checked_algo_and_env(given["algo"], given["env_id"])
@@ -449,6 +465,21 @@ def _new_model(plan: RunPlan, base_env: Any, notes: list[str]) -> Any:
         ) from None
 
 
+def _warmup_note(plan: RunPlan) -> list[str]:
+    """Why an off-policy run may not collect with its cloned policy at first: SB3 samples
+    uniform random actions for ``learning_starts`` steps unless gSDE is used at warm-up."""
+    hyper = plan.hyperparameters
+    if plan.algo not in OFF_POLICY or int(hyper.get("learning_starts", 100)) <= 0:
+        return []
+    if hyper.get("use_sde") and hyper.get("use_sde_at_warmup"):
+        return []
+    return [
+        f"the first learning_starts = {hyper.get('learning_starts', 100)} steps collect with "
+        "uniform random actions, not the cloned policy: pass --hyperparams "
+        "use_sde_at_warmup=true (with use_sde) or learning_starts=0 to collect with it"
+    ]
+
+
 def build_model(plan: RunPlan) -> BuiltModel:
     """Step 2: the training env, the evaluator and the model (new, or the latest checkpoint
     that loads on resume)."""
@@ -474,13 +505,24 @@ def build_model(plan: RunPlan) -> BuiltModel:
     except (TypeError, ValueError) as error:
         raise UsageError(f"--env-kwargs {plan.env_kwargs}: {error}") from None
     notes: list[str] = []
+    cloned = None
     if resume:
         model = _resumed_model(plan, base_env, env_seed, notes)
     else:
         model = _new_model(plan, base_env, notes)
+        if plan.options.bc_from:
+            cloned = clone_from_datasets(model, list(plan.options.bc_from),
+                                         plan.options.datasets_dir,
+                                         epochs=plan.options.bc_epochs, seed=plan.seed)  # fmt: skip
+            notes.append(
+                f"behaviour-cloned from {list(plan.options.bc_from)}: {cloned['pairs_train']} "
+                f"pairs, {cloned['epochs']} epochs, {cloned['fit_cpu_s']:.1f} CPU s; held-out "
+                f"action RMS error {cloned['holdout_rmse']:.4f}"
+            )
+            notes.extend(_warmup_note(plan))
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
-    return BuiltModel(model, evaluator, env_seed, notes)
+    return BuiltModel(model, evaluator, env_seed, notes, cloned)
 
 
 class RunRecord:
@@ -534,6 +576,7 @@ class RunRecord:
             "learning_cpu_time": self.learning_cpu_before,
             "sessions": [*stored.get("sessions", []), self.session],
             "final_evaluation": stored.get("final_evaluation"),
+            "behaviour_cloning": built.behaviour_cloning or stored.get("behaviour_cloning"),
         }
 
     def refresh(self, status: str | None = None) -> None:
@@ -835,6 +878,28 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
         "(the protocol's budget, docs/protocol.md §2; default: no budget, --timesteps alone)",
     )
     parser.add_argument(
+        "--bc-from",
+        nargs="+",
+        default=None,
+        metavar="DATASET",
+        help="start from a policy behaviour-cloned on these Minari datasets (ids under "
+        "--datasets-dir, or dataset folders; heave-gym dataset writes them; extra datasets) "
+        "(default: the algorithm's random initialisation)",
+    )
+    parser.add_argument(
+        "--bc-epochs",
+        type=int,
+        default=DEFAULT_BC_EPOCHS,
+        help="passes over the demonstrations of --bc-from (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--datasets-dir",
+        type=Path,
+        default=None,
+        help="where --bc-from's dataset ids are (default: Minari's own folder, "
+        "$MINARI_DATASETS_PATH or ~/.minari/datasets)",
+    )
+    parser.add_argument(
         "--no-progress-bar",
         action="store_true",
         help="no progress bar or progress lines (default: a bar on a terminal, a line every "
@@ -1029,6 +1094,9 @@ def main(
             progress_bar=not args.no_progress_bar,
             verbose=args.verbose,
             command=command,
+            bc_from=args.bc_from,
+            bc_epochs=args.bc_epochs,
+            datasets_dir=args.datasets_dir,
         )
     except UsageError as error:
         print(f"{prog}: {error}", file=sys.stderr)
