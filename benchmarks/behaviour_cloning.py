@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--algo", default="sac", choices=("sac", "ppo", "td3", "tqc"))
     parser.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
     parser.add_argument("--epochs", type=int, default=DEFAULT_BC_EPOCHS)
+    parser.add_argument("--dagger", type=int, default=0, help="DAgger iterations after cloning")
     parser.add_argument("--env-kwargs-model", default=None, help="e.g. kinematic")
     args = parser.parse_args(argv)
     import torch
@@ -61,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
                 **algorithm_kwargs(args.algo, hyper, venv.action_space.shape[0]),
             )  # fmt: skip
             cloned = clone_from_datasets(model, [summary["dataset_id"]], root,
-                                         epochs=args.epochs)  # fmt: skip
+                                         epochs=args.epochs, dagger_iterations=args.dagger,
+                                         env_id=env_id, env_kwargs=env_kwargs)  # fmt: skip
             print(
                 f"  {args.algo} clone: {cloned['pairs_train']} pairs fitted, "
                 f"{cloned['pairs_holdout']} held out, {cloned['epochs']} epochs in "
@@ -70,6 +72,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"action {[round(v, 4) for v in cloned['holdout_rmse_per_action']]}), "
                 f"max {cloned['holdout_max_abs']:.3f}"
             )
+            for index, step in enumerate(cloned["dagger"]):
+                print(
+                    f"  DAgger {index + 1}: seeds {step['seeds'][0]}-{step['seeds'][-1]}, "
+                    f"clone {step['clone_primary']:.4f} vs teacher {step['teacher_primary']:.4f}"
+                    f" before the refit; action RMS error on the clone's states "
+                    f"{step['label_rmse']:.4f}; {step['pairs']} pairs; {step['cpu_s']:.1f} CPU s"
+                )
             metric = summary["primary_metric"]
             start = time.process_time()
             clone = [getattr(m, metric) for m in evaluate(model, env_id, env_kwargs, eval_seeds)]

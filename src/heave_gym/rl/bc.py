@@ -13,7 +13,14 @@ Gymnasium 1.x.
 The teachers (``analytic``, ``lqr-kf``) carry internal state (the payload-signal filter and
 the washout integrator, the Kalman filter), which a memoryless MLP on the observation sees only
 through the observation's previous action; the held-out error :func:`clone_policy` reports
-says how close it gets (issue 31: the partial observability of the residual setup).
+says how close it gets on the teacher's own states (issue 31: the partial observability of
+the residual setup). Closed loop, the clone's small errors take it to states the teacher never
+visited: on scenario A a clone fitted to 0.3 % RMS action error leaves a residual swing 4–20×
+its teacher's. :func:`dagger` (Ross, Gordon & Bagnell 2011, *A Reduction of Imitation Learning
+and Structured Prediction to No-Regret Online Learning*) closes that gap: it rolls the clone
+out, labels the states it visits with the teacher's action (the built-in teacher run beside it
+on the same observations, so its filters follow the clone's trajectory) and refits on the
+aggregate (docs/training.md gives the figures).
 """
 
 from __future__ import annotations
@@ -28,12 +35,18 @@ import numpy as np
 from heave_gym.evaluation import UsageError
 
 __all__ = [
+    "DAGGER_SEED_START",
     "DEFAULT_BC_BATCH",
     "DEFAULT_BC_EPOCHS",
     "DEFAULT_BC_HOLDOUT",
     "DEFAULT_BC_LEARNING_RATE",
+    "DEFAULT_DAGGER_EPISODES",
+    "DEFAULT_DAGGER_EPOCHS",
     "CloneResult",
+    "DaggerIteration",
+    "clone_from_datasets",
     "clone_policy",
+    "dagger",
     "deterministic_action",
 ]
 
@@ -45,6 +58,14 @@ DEFAULT_BC_LEARNING_RATE = 1e-3
 """Adam's step size (SB3's own learning rates are for RL, 10–30× smaller)."""
 DEFAULT_BC_HOLDOUT = 0.2
 """Fraction of the episodes (the last ones) held out to measure the fit, at least one."""
+DEFAULT_DAGGER_EPISODES = 20
+"""Episodes (one batch) the clone is rolled out for in each DAgger iteration."""
+DEFAULT_DAGGER_EPOCHS = 10
+"""Passes over the aggregated pairs after each DAgger iteration (the weights carried over)."""
+DAGGER_SEED_START = 2000
+"""DAgger iteration i rolls out seeds ``DAGGER_SEED_START + i * episodes`` onwards: clear of
+the dataset's default seeds (0–19), the evaluations during training (500–504) and the held-out
+1000–1019."""
 
 
 @dataclass(frozen=True)
@@ -239,32 +260,183 @@ def clone_from_datasets(
     *,
     epochs: int = DEFAULT_BC_EPOCHS,
     seed: int = 0,
+    dagger_iterations: int = 0,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """:func:`clone_policy` on the pairs of every dataset in ``sources`` (ids under ``root``
-    or dataset folders, :func:`heave_gym.rl.datasets.load_demonstrations`); a summary for
-    the run's metadata: the datasets (id, policy, scenario, split, seeds) and the fit."""
+    or dataset folders, :func:`heave_gym.rl.datasets.load_demonstrations`), then
+    ``dagger_iterations`` of :func:`dagger` with the datasets' teacher on ``env_id`` with
+    ``env_kwargs`` (default: the first dataset's env); a summary for the run's metadata: the
+    datasets (id, policy, scenario, split, seeds, env), the fit and each DAgger iteration.
+
+    Raises
+    ------
+    UsageError
+        For a dataset that does not load or fit the model, or DAgger over datasets of more
+        than one teacher.
+    """
     from heave_gym.rl.datasets import load_demonstrations
 
     loaded = [load_demonstrations(source, root) for source in sources]
-    result = clone_policy(
-        model,
-        np.concatenate([item.observations for item in loaded]),
-        np.concatenate([item.actions for item in loaded]),
-        np.concatenate([item.episode_starts for item in loaded]),
-        epochs=epochs,
-        seed=seed,
-    )
+    observations = np.concatenate([item.observations for item in loaded])
+    actions = np.concatenate([item.actions for item in loaded])
+    result = clone_policy(model, observations, actions,
+                          np.concatenate([item.episode_starts for item in loaded]),
+                          epochs=epochs, seed=seed)  # fmt: skip
     datasets = []
     for source, item in zip(sources, loaded, strict=True):
         described = item.metadata.get("heave_gym", {})
-        datasets.append(
-            {
-                "source": str(source),
-                "dataset_id": item.metadata.get("dataset_id"),
-                **{
-                    key: described.get(key)
-                    for key in ("policy", "scenario", "split", "seeds", "env_id", "env_kwargs")
-                },
-            }
+        keys = ("policy", "scenario", "split", "seeds", "env_id", "env_kwargs")
+        datasets.append({"source": str(source), "dataset_id": item.metadata.get("dataset_id"),
+                         **{key: described.get(key) for key in keys}})  # fmt: skip
+    iterations: list[DaggerIteration] = []
+    if dagger_iterations:
+        teachers = sorted({str(entry["policy"]) for entry in datasets})
+        if len(teachers) != 1:
+            raise UsageError(
+                f"DAgger: the datasets {list(sources)} have the teachers {teachers}; expected "
+                "one teacher to label the clone's states"
+            )
+        first = datasets[0]
+        iterations = dagger(
+            model,
+            teachers[0],
+            env_id or str(first["env_id"]),
+            env_kwargs if env_id is not None else dict(first["env_kwargs"] or {}),
+            observations,
+            actions,
+            iterations=dagger_iterations,
         )
-    return {"datasets": datasets, **result.as_dict()}
+    return {"datasets": datasets, **result.as_dict(),
+            "dagger": [asdict(iteration) for iteration in iterations]}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class DaggerIteration:
+    """One DAgger iteration: the clone's rollout and the refit after it.
+
+    Attributes
+    ----------
+    seeds : list of int
+        The rollout's seeds.
+    pairs : int
+        Aggregated (observation, teacher action) pairs after it.
+    clone_primary, teacher_primary : float
+        Mean over the rollout's episodes of the scenario's primary metric: the clone's
+        (before the refit) and the teacher's on the same seeds.
+    label_rmse : float
+        RMS of (clone − teacher) on the states the clone visited (-), before the refit.
+    cpu_s : float
+        CPU seconds of the iteration (rollout, labels and refit).
+    """
+
+    seeds: list[int]
+    pairs: int
+    clone_primary: float
+    teacher_primary: float
+    label_rmse: float
+    cpu_s: float
+
+
+class _ShadowTeacher:
+    """Acts with the clone and records the teacher's action on every observation: the
+    teacher's ``predict`` sees the clone's trajectory, so its filters follow it."""
+
+    def __init__(self, clone: Any, teacher: Any) -> None:
+        from heave_gym.evaluation.inference import reproducible
+
+        self.clone = reproducible(clone)
+        self.teacher = teacher
+        self.observations: list[np.ndarray] = []
+        self.labels: list[np.ndarray] = []
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        label, _ = self.teacher.predict(observation, episode_start=episode_start)
+        self.observations.append(np.array(observation, dtype=np.float32))
+        self.labels.append(np.asarray(label, dtype=np.float32))
+        action, _ = self.clone.predict(observation, episode_start=episode_start,
+                                       deterministic=True)  # fmt: skip
+        return action, state
+
+
+def dagger(
+    model: Any,
+    teacher: str,
+    env_id: str,
+    env_kwargs: dict[str, Any] | None,
+    observations: np.ndarray,
+    actions: np.ndarray,
+    *,
+    iterations: int,
+    episodes: int = DEFAULT_DAGGER_EPISODES,
+    epochs: int = DEFAULT_DAGGER_EPOCHS,
+    seed_start: int = DAGGER_SEED_START,
+) -> list[DaggerIteration]:
+    """DAgger from a clone (:func:`clone_policy` done): ``iterations`` times, roll
+    ``model`` out on ``episodes`` seeds of ``env_id`` (``env_kwargs``), label every state
+    it visits with the built-in ``teacher``'s action, add the pairs to ``observations``,
+    ``actions`` (the demonstrations) and refit ``epochs`` passes on the aggregate.
+
+    Raises
+    ------
+    UsageError
+        For a teacher that is not a built-in, or a non-positive count.
+    """
+    from heave_gym.evaluation import builtin_factory, rollout
+    from heave_gym.metrics import episode_metrics
+    from heave_gym.sb3 import make_vec_env
+
+    for name, value in (("iterations", iterations), ("episodes", episodes)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise UsageError(f"DAgger: {name} = {value!r}, expected an integer >= 1")
+    factory = builtin_factory(teacher)
+    pool_obs = [np.asarray(observations, dtype=np.float32)]
+    pool_act = [np.asarray(actions, dtype=np.float32)]
+    done: list[DaggerIteration] = []
+    for iteration in range(iterations):
+        cpu = time.process_time()
+        seeds = list(range(seed_start + iteration * episodes, seed_start + (iteration + 1) *
+                           episodes))  # fmt: skip
+        venv = make_vec_env(env_id, episodes, monitor=False, **dict(env_kwargs or {}))
+        try:
+            primary = venv.unwrapped.task.scenario.primary_metric
+            shadow = _ShadowTeacher(model, factory(venv))
+            clone_episodes = rollout(shadow, venv, seeds)
+        finally:
+            venv.close()
+        for row, episode in enumerate(clone_episodes):  # each row's own steps only
+            pool_obs.append(np.stack([step[row] for step in shadow.observations[: len(episode)]]))
+            pool_act.append(np.stack([step[row] for step in shadow.labels[: len(episode)]]))
+        visited = np.concatenate(pool_obs[-episodes:])
+        labels = np.concatenate(pool_act[-episodes:])
+        label_error = _clone_error(model.policy, visited, labels)
+        teacher_metrics = _primary(factory, env_id, env_kwargs, seeds, primary)
+        clone_values = [getattr(episode_metrics(episode), primary) for episode in clone_episodes]
+        clone_policy(model, np.concatenate(pool_obs), np.concatenate(pool_act), None,
+                     epochs=epochs, seed=iteration + 1)  # fmt: skip
+        done.append(
+            DaggerIteration(
+                seeds=seeds,
+                pairs=int(sum(len(chunk) for chunk in pool_obs)),
+                clone_primary=float(np.mean(clone_values)),
+                teacher_primary=teacher_metrics,
+                label_rmse=_rmse(label_error),
+                cpu_s=time.process_time() - cpu,
+            )
+        )
+    return done
+
+
+def _primary(factory: Any, env_id: str, env_kwargs: Any, seeds: list[int], metric: str) -> float:
+    """The teacher's mean primary metric on ``seeds`` (one batch)."""
+    from heave_gym.evaluation import evaluate
+
+    return float(np.mean([getattr(m, metric) for m in evaluate(factory, env_id, env_kwargs,
+                                                               seeds)]))  # fmt: skip

@@ -129,6 +129,7 @@ class TrainOptions:
     command: Sequence[str] | None = None
     bc_from: Sequence[str] | None = None
     bc_epochs: int = DEFAULT_BC_EPOCHS
+    bc_dagger: int = 0
     datasets_dir: str | Path | None = None
 
 
@@ -511,13 +512,21 @@ def build_model(plan: RunPlan) -> BuiltModel:
     else:
         model = _new_model(plan, base_env, notes)
         if plan.options.bc_from:
-            cloned = clone_from_datasets(model, list(plan.options.bc_from),
-                                         plan.options.datasets_dir,
-                                         epochs=plan.options.bc_epochs, seed=plan.seed)  # fmt: skip
+            cloned = clone_from_datasets(
+                model,
+                list(plan.options.bc_from),
+                plan.options.datasets_dir,
+                epochs=plan.options.bc_epochs,
+                seed=plan.seed,
+                dagger_iterations=plan.options.bc_dagger,
+                env_id=plan.env_id,
+                env_kwargs=plan.env_kwargs,
+            )
             notes.append(
                 f"behaviour-cloned from {list(plan.options.bc_from)}: {cloned['pairs_train']} "
                 f"pairs, {cloned['epochs']} epochs, {cloned['fit_cpu_s']:.1f} CPU s; held-out "
-                f"action RMS error {cloned['holdout_rmse']:.4f}"
+                f"action RMS error {cloned['holdout_rmse']:.4f}; {len(cloned['dagger'])} "
+                "DAgger iterations"
             )
             notes.extend(_warmup_note(plan))
     for note in notes:
@@ -893,6 +902,14 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
         help="passes over the demonstrations of --bc-from (default: %(default)s)",
     )
     parser.add_argument(
+        "--bc-dagger",
+        type=int,
+        default=0,
+        metavar="ITERATIONS",
+        help="DAgger iterations after cloning: roll the clone out, label its states with the "
+        "datasets' teacher, refit (default: %(default)s, cloning alone)",
+    )
+    parser.add_argument(
         "--datasets-dir",
         type=Path,
         default=None,
@@ -1096,6 +1113,7 @@ def main(
             command=command,
             bc_from=args.bc_from,
             bc_epochs=args.bc_epochs,
+            bc_dagger=args.bc_dagger,
             datasets_dir=args.datasets_dir,
         )
     except UsageError as error:
