@@ -209,6 +209,34 @@ def test_cloning_the_analytic_controller_reproduces_its_metric(tmp_path: Path) -
     assert np.mean(clone) == pytest.approx(np.mean(teacher), rel=0.10)
 
 
+def test_dagger_closes_the_closed_loop_gap_of_a_clone_on_a(tmp_path: Path) -> None:
+    """Scenario A's residual swing: the plain clone of analytic (fitted to well under 1 %
+    action error) leaves a swing several times its teacher's on unseen seeds (measured: 10.7
+    times); three DAgger iterations of ten episodes bring it within twice the teacher's
+    (measured: 1.35 times; docs/training.md gives the figures of a longer DAgger)."""
+    from heave_gym.rl.bc import dagger
+
+    write_dataset("A", "analytic", "nominal", list(range(10)), tmp_path)
+    demos = load_demonstrations("heave_gym/ScenarioA-analytic-nominal-v0", tmp_path)
+    model = _model("sac")
+    fit = clone_policy(model, demos.observations, demos.actions, demos.episode_starts)
+    assert fit.holdout_rmse < 0.01
+    seeds = [20, 21, 22, 23, 24]
+
+    def swing(policy: object) -> float:
+        return float(np.mean([m.residual_pendulum_angle_deg
+                              for m in evaluate(policy, ENV_IDS["A"], {}, seeds)]))  # fmt: skip
+
+    teacher = swing(builtin_factory("analytic"))
+    plain = swing(model)
+    assert plain > 3.0 * teacher
+    iterations = dagger(model, "analytic", ENV_IDS["A"], {}, demos.observations, demos.actions,
+                        iterations=3, episodes=10)  # fmt: skip
+    assert [it.seeds[0] for it in iterations] == [2000, 2010, 2020]
+    assert iterations[-1].pairs == len(demos.observations) + 3 * 10 * 1000
+    assert swing(model) < 2.0 * teacher
+
+
 def test_train_starts_from_the_cloned_policy(root: Path, tmp_path: Path) -> None:
     """``heave-gym train --bc-from``: the new model acts as the dataset's teacher before any
     RL step, and the run's metadata records the fit; a resumed run refuses it."""
