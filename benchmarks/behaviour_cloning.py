@@ -7,6 +7,7 @@ held-out action error), and evaluate clone and teacher on the held-out seeds 100
 scenario's primary metric, per seed and as a ratio of means).
 
     python benchmarks/behaviour_cloning.py                       # A, analytic, SAC
+    python benchmarks/behaviour_cloning.py --dagger 4            # then 4 DAgger iterations
     python benchmarks/behaviour_cloning.py --scenarios A C --teacher lqr-kf --algo ppo
 
 Run it on one core (``taskset -c 0``, ``NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1``) for figures

@@ -146,6 +146,22 @@ def test_bad_input_and_existing_datasets_are_refused(
     assert not [p for p in root.iterdir() if p.name.startswith(".staging")]
 
 
+def test_the_command_writes_each_dataset_and_says_where(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from heave_gym import cli
+
+    code = cli.main(["dataset", "--scenarios", "B", "--policies", "analytic", "lqr-kf",
+                     "--splits", "nominal", "--seeds", "8", "--max-steps", "5", "--out",
+                     str(tmp_path)])  # fmt: skip
+    assert code == 0
+    printed = capsys.readouterr().out
+    for teacher in ("analytic", "lqr-kf"):
+        name = f"heave_gym/ScenarioB-{teacher}-nominal-v0"
+        assert f"{name}: 1 episodes, 5 steps" in printed
+        assert load_demonstrations(name, tmp_path).metadata["heave_gym"]["policy"] == teacher
+
+
 def test_overwrite_replaces_a_dataset_whole(tmp_path: Path) -> None:
     write_dataset("A", "analytic", "nominal", [1, 2], tmp_path, max_steps=5)
     write_dataset("A", "analytic", "nominal", [5], tmp_path, max_steps=7, overwrite=True)
