@@ -127,6 +127,8 @@ def test_bad_input_and_existing_datasets_are_refused(
         dataset_id("A", "none", "nominal")
     with pytest.raises(UsageError, match="--splits 'stormy'"):
         dataset_id("A", "analytic", "stormy")
+    with pytest.raises(UsageError, match="--env-kwargs"):
+        write_dataset("A", "analytic", "nominal", [1], root, version=1, env_kwargs={"gain": 2})
     with pytest.raises(UsageError, match="more than once"):
         write_dataset("A", "analytic", "nominal", [4, 4], root, version=1)
     blocker = root / "a-file"

@@ -323,6 +323,7 @@ def write_dataset(
     try:
         kwargs = split_env_kwargs([split], scenario, dict(env_kwargs or {}))[split]
         spec = _env_spec(env_id, kwargs)
+        identity = env_identity(env_id, kwargs)  # builds the env's configuration: checks it
     except (TypeError, ValueError) as error:
         raise UsageError(f"--env-kwargs {dict(env_kwargs or {})}: {error}") from None
     cpu, wall = time.process_time(), time.perf_counter()
@@ -353,7 +354,7 @@ def write_dataset(
         "env_id": env_id,
         "env_kwargs": jsonable_env_kwargs(kwargs),
         "policy_env_kwargs": jsonable_env_kwargs(dict(env_kwargs or {})),
-        "env_identity": env_identity(env_id, kwargs),
+        "env_identity": identity,
         "heave_gym_version": heave_gym.__version__,
         "git_commit": git_commit(),
         "max_steps": max_steps,
