@@ -1,7 +1,8 @@
 """The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate [...]``.
 
 ``benchmark`` is :mod:`heave_gym.benchmark`; ``train`` and ``evaluate`` are
-:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra).
+:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra);
+``evolve`` is :mod:`heave_gym.rl.evolution` (CMA-ES, the ``es`` extra).
 """
 
 from __future__ import annotations
@@ -17,13 +18,16 @@ COMMANDS = {
     "benchmark": "heave_gym.benchmark.cli",
     "train": "heave_gym.rl.train",
     "evaluate": "heave_gym.rl.evaluate",
+    "evolve": "heave_gym.rl.evolution",
 }
 """Each command and the module whose ``main(argv)`` runs it."""
-NEEDS_RL = ("train", "evaluate")
+EXTRA_OF = {"train": "rl", "evaluate": "rl", "evolve": "es"}
+"""The extra a command's module needs beyond the core install."""
 SUMMARIES = {
     "benchmark": "every policy × scenario × seed, rolled out and reported",
     "train": "train an SB3 agent (extra rl); bound it with --cpu-budget SECONDS",
     "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
+    "evolve": "train a structured (linear) policy by CMA-ES on the batched env (extra es)",
 }
 """One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
 options with their defaults."""
@@ -53,14 +57,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         module = importlib.import_module(COMMANDS[command])
     except ImportError as error:
-        if command not in NEEDS_RL:
+        if command not in EXTRA_OF:
             raise
+        extra = EXTRA_OF[command]
         print(
-            f'heave-gym {command}: needs the rl extra (pip install "heave_gym[rl]"): {error}',
+            f'heave-gym {command}: needs the {extra} extra (pip install "heave_gym[{extra}]"): '
+            f"{error}",
             file=sys.stderr,
         )
         return 2
-    if command in NEEDS_RL:
+    if command in EXTRA_OF:
         return int(module.main(rest, prog=f"heave-gym {command}"))
     return int(module.main(rest))
 

@@ -1,6 +1,10 @@
 """What a policy name stands for: the zero action, the analytic controller, a shipped agent
 or a saved model, loaded the same way for ``heave-gym evaluate`` and ``heave-gym benchmark``.
 
+A saved model is an SB3 ``model.zip`` or a structured policy's ``policy.json``
+(:mod:`heave_gym.controllers.structured`, written by ``heave-gym evolve``: plain JSON, read
+without running anything from it), given as the file or as its run folder.
+
 A built-in is returned as a *factory* (a callable taking the env it will act on, single
 ``gym.make`` env or vector env alike); a model as the loaded policy with its metadata.
 
@@ -178,12 +182,17 @@ def pretrained_agents(directory: Path | None = None) -> dict[str, Path]:
 
 def model_path(name: str) -> Path | None:
     """The model file ``name`` stands for (a shipped agent, a model file, or a run folder
-    holding ``model.zip``), or None for a built-in or a name that is none of these."""
+    holding ``model.zip`` or a structured policy's ``policy.json``), or None for a built-in or
+    a name that is none of these."""
     if name in BUILTIN_POLICIES:
         return None
     path = pretrained_agents().get(name, Path(name))
     if path.is_dir():
-        path = path / "model.zip"
+        from heave_gym.controllers.structured import POLICY_FILE
+
+        structured = path / POLICY_FILE
+        zipped = path / "model.zip"
+        path = structured if structured.is_file() and not zipped.is_file() else zipped
     return path if path.is_file() else None
 
 
@@ -242,6 +251,8 @@ def load_model_file(
             check_agent(Path(path).resolve().parent.parent, shipped)
         except ManifestError as error:
             raise UsageError(f"policy {name!r}: {error}") from None
+    if Path(path).suffix == ".json":  # a structured policy: plain data, no extra needed
+        return _load_structured(Path(path), name)
     try:
         from heave_gym.safe_load import AgentFileError, NeedsUnpicklingError, load_agent
         from heave_gym.sb3 import load_model, read_metadata
@@ -262,6 +273,22 @@ def load_model_file(
         return load_model(path)  # the opt-in: SB3's load, which unpickles
     except Exception as error:  # SB3 raises many types for a foreign file
         raise UsageError(f"policy {name!r}: {str(path)!r} does not load ({error})") from None
+
+
+def _load_structured(path: Path, name: str) -> tuple[Any, dict[str, Any]]:
+    """A structured policy file and its metadata (the sibling ``metadata.json``, else the
+    file's own)."""
+    from heave_gym.controllers.structured import PolicyFileError, load_structured_policy
+
+    try:
+        policy = load_structured_policy(path)
+    except PolicyFileError as error:
+        raise UsageError(f"policy {name!r}: {error}") from None
+    try:
+        metadata = json.loads((path.parent / "metadata.json").read_text())
+    except (OSError, ValueError):
+        metadata = None
+    return policy, metadata if isinstance(metadata, dict) else dict(policy.metadata)
 
 
 def needs_unpickling(name: str) -> bool:
@@ -297,7 +324,8 @@ def load_policy(name: str, trust_pickled: bool = False) -> tuple[Any, dict[str, 
     path = model_path(name)
     if path is None:
         raise UsageError(
-            f"policy {name!r}: not a model file, a run folder with model.zip, a shipped agent "
+            f"policy {name!r}: not a model file, a run folder with model.zip or policy.json, a "
+            "shipped agent "
             f"({sorted(pretrained_agents())}) or one of {list(BUILTIN_POLICIES)}"
         )
     model, metadata = load_model_file(path, name, trust_pickled)
