@@ -16,6 +16,7 @@ from heave_gym.evaluation.choices import EXECUTORS, policy_choices, scenario_cho
 pytest.importorskip("stable_baselines3")
 
 from heave_gym.rl import evaluate as evaluate_cli  # (needs the rl extra)
+from heave_gym.rl import evolution as evolve_cli
 from heave_gym.rl import train as train_cli
 from heave_gym.sb3 import ALGORITHMS
 
@@ -23,6 +24,7 @@ PARSERS = {
     "train": train_cli.build_parser,
     "evaluate": evaluate_cli.build_parser,
     "benchmark": benchmark_cli.build_parser,
+    "evolve": evolve_cli.build_parser,
 }
 FLAGS = (argparse._StoreTrueAction, argparse._StoreFalseAction)
 """Switches: off unless given, their help says what the default does instead."""
