@@ -1,8 +1,8 @@
 """Structured policies: a linear (or one-hidden-layer) map of the observation and of low-pass
 filtered signals, saved as plain JSON data (no pickle: loading a file never runs its code).
 
-The policy is a linear dynamic output-feedback controller (docs/training.md, "Structured
-policies by CMA-ES"). At every control period Δt it
+The policy is a linear dynamic output-feedback controller
+(docs/training.md, "Structured policies by CMA-ES"). At every control period Δt it
 
 1. advances a bank of first-order low-pass filters, one per chosen observation entry
    (``signals``, by name) and cut-off frequency (``cutoffs_hz``):
