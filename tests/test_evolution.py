@@ -100,9 +100,9 @@ def test_zero_parameters_are_the_zero_action() -> None:
     np.testing.assert_array_equal(policy.predict(obs)[0], np.zeros((4, 1), dtype=np.float32))
 
 
-def _random_policy(seed: int = 0) -> StructuredPolicy:
+def _random_policy(seed: int = 0, hidden: int = 0) -> StructuredPolicy:
     names = (*(f"o{k}" for k in range(7)), "previous_action_0", "previous_action_1")
-    structure = PolicyStructure.for_layout(names, 2, 0.02, ("o0", "o3"), (0.5, 3.0), hidden=0)
+    structure = PolicyStructure.for_layout(names, 2, 0.02, ("o0", "o3"), (0.5, 3.0), hidden)
     rng = np.random.default_rng(seed)
     structure = structure.with_standardisation(
         rng.normal(size=structure.n_features), rng.uniform(0.5, 2.0, structure.n_features)
@@ -119,10 +119,12 @@ def _actions(policy: StructuredPolicy, observations: np.ndarray) -> np.ndarray:
     return np.stack(out)
 
 
-def test_saved_policy_reloads_to_bit_identical_actions(tmp_path: Path) -> None:
+@pytest.mark.parametrize("hidden", [0, 3])
+def test_saved_policy_reloads_to_bit_identical_actions(tmp_path: Path, hidden: int) -> None:
     """Save, reload, the same actions bit for bit along 40 steps of 3 rows; a row alone gets
-    the actions it gets in the batch."""
-    policy = _random_policy()
+    the actions it gets in the batch (linear and one-hidden-layer policies)."""
+    policy = _random_policy(hidden=hidden)
+    assert ("hidden_weights" in policy.as_data()["parameters"]) == bool(hidden)
     observations = np.random.default_rng(1).normal(size=(40, 3, 9))
     before = _actions(policy, observations)
     path = policy.save(tmp_path / "policy.json")
@@ -226,6 +228,8 @@ def test_bad_options_are_refused_before_any_rollout(tmp_path: Path) -> None:
 
     with pytest.raises(UsageError, match="--init 'sac'"):
         evolve(env_id="HeaveCrane-ScenarioA-v0", init="sac", out=tmp_path / "x")
+    with pytest.raises(UsageError, match="--init lqr-kf with --hidden 4"):
+        evolve(env_id="HeaveCrane-ScenarioA-v0", init="lqr-kf", hidden=4, out=tmp_path / "x")
     with pytest.raises(UsageError, match="--split: unknown split 'nope'"):
         evolve(env_id="HeaveCrane-ScenarioA-v0", split="nope", out=tmp_path / "x")
     with pytest.raises(UsageError, match=r"--signals/--cutoffs: signals \['nope'\]"):

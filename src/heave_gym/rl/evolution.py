@@ -355,7 +355,7 @@ def fit_start(
     if not fit:
         return structure, x0
     if structure.hidden:
-        raise UsageError("--init: fitting a teacher needs --hidden 0 (the linear policy)")
+        raise ValueError("fit_start: fitting a teacher needs the linear policy (hidden = 0)")
     f = (features - center) / scale
     pair = alive[1:] & alive[:-1]
     dt = structure.control_period
@@ -421,6 +421,11 @@ def _check_options(options: EvolutionOptions) -> None:
             raise UsageError(f"{flag} {value}: expected a positive number of seeds")
     if options.hidden < 0:
         raise UsageError(f"--hidden {options.hidden}: expected 0 (linear) or more units")
+    if options.hidden and options.init != "zero":
+        raise UsageError(
+            f"--init {options.init} with --hidden {options.hidden}: fitting a teacher needs the "
+            "linear policy (--hidden 0); the hidden policy starts with --init zero"
+        )
     if options.generations is not None and options.generations < 1:
         raise UsageError(f"--generations {options.generations}: expected a positive number")
     for flag, value in (("--cpu-budget", options.cpu_budget),
