@@ -17,8 +17,9 @@ The policy is a linear dynamic output-feedback controller
 
 The integral is the structure of the paper's LQR (its output integrated into the velocity
 command, eq. 32) and of ``lqr-kf`` (the integrated acceleration); the filters stand in for their
-payload-signal low-pass and Kalman estimate. Keeping the integrator fixed, rather than learned
-as a weight of one on the previous action, keeps a perturbed candidate's loop from diverging.
+payload-signal low-pass and Kalman estimate. The integrator is fixed rather than learned as a
+weight of one on the previous action (which the observation holds), so that perturbing the
+weights never moves its pole off z = 1.
 Zero parameters are the zero action (in ``action_mode="residual"``: the analytic baseline
 exactly).
 

@@ -99,8 +99,9 @@ SEED_LOW = 2000
 RIDGE = 1e-3
 """Ridge weight of the teacher fit, per sample (standardised features). Closed-loop data
 make the regressors collinear (joints, tool point and error move together); on A nominal
-(8 lqr-kf episodes, seeds 3000-3001) the fit returned 16 100 at 1e-4, 22 000 at 1e-3, 16 200 at
-1e-2 and 8 800 at 1e-1 (lqr-kf 23 390)."""
+(8 lqr-kf episodes of seed 0's start seeds; returns on seeds 3000 and 3001) the fit returned
+16 212 / 16 015 at 1e-4, 21 577 / 22 303 at 1e-3 and 16 577 / 16 237 at 1e-2 (lqr-kf 23 390,
+analytic 23 294)."""
 SCALE_FLOOR = 0.01
 """Least feature scale (scaled observation units, where 1 is an entry's half range): a feature
 nearly constant along the start's episodes (a reference, a pressure) would otherwise be
