@@ -623,6 +623,7 @@ def evolve(**options: Any) -> EvolutionResult:
     """
     opts = EvolutionOptions(**options)
     _check_options(opts)
+    _purecma()  # the es extra, before any rollout
     default = Path("runs") / f"cma_{opts.env_id}_{0 if opts.seed is None else opts.seed}"
     out = Path(opts.out) if opts.out is not None else default
     if not opts.resume and (out / STATE_FILE).exists():
