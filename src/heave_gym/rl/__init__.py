@@ -1,6 +1,9 @@
 """Training and evaluation of Stable-Baselines3 agents: ``heave-gym train``
 (:mod:`heave_gym.rl.train`) and ``heave-gym evaluate`` (:mod:`heave_gym.rl.evaluate`).
 
-Needs the ``rl`` extra (``pip install "heave_gym[rl]"``). The thin scripts
+``heave-gym evolve`` (:mod:`heave_gym.rl.evolution`) trains structured policies by CMA-ES
+instead (the ``es`` extra, no Stable-Baselines3).
+
+The SB3 commands need the ``rl`` extra (``pip install "heave_gym[rl]"``). The thin scripts
 ``agents/train.py`` and ``agents/evaluate.py`` of a source checkout call these modules.
 """
