@@ -17,6 +17,7 @@ pytest.importorskip("stable_baselines3")
 
 from heave_gym.rl import datasets as dataset_cli
 from heave_gym.rl import evaluate as evaluate_cli  # (needs the rl extra)
+from heave_gym.rl import evolution as evolve_cli
 from heave_gym.rl import train as train_cli
 from heave_gym.sb3 import ALGORITHMS
 
@@ -25,6 +26,7 @@ PARSERS = {
     "evaluate": evaluate_cli.build_parser,
     "benchmark": benchmark_cli.build_parser,
     "dataset": dataset_cli.build_parser,
+    "evolve": evolve_cli.build_parser,
 }
 FLAGS = (argparse._StoreTrueAction, argparse._StoreFalseAction)
 """Switches: off unless given, their help says what the default does instead."""

@@ -1,8 +1,9 @@
-"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|dataset [...]``.
+"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|dataset|evolve [...]``.
 
 ``benchmark`` is :mod:`heave_gym.benchmark`; ``train`` and ``evaluate`` are
 :mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra);
-``dataset`` is :mod:`heave_gym.rl.datasets` (the ``datasets`` extra).
+``dataset`` is :mod:`heave_gym.rl.datasets` (the ``datasets`` extra); ``evolve`` is
+:mod:`heave_gym.rl.evolution` (CMA-ES, the ``es`` extra).
 """
 
 from __future__ import annotations
@@ -19,16 +20,17 @@ COMMANDS = {
     "train": "heave_gym.rl.train",
     "evaluate": "heave_gym.rl.evaluate",
     "dataset": "heave_gym.rl.datasets",
+    "evolve": "heave_gym.rl.evolution",
 }
 """Each command and the module whose ``main(argv)`` runs it."""
-NEEDS_RL = ("train", "evaluate", "dataset")
-EXTRAS = {"dataset": "datasets"}
-"""The extra a command of :data:`NEEDS_RL` needs when it is not ``rl``."""
+EXTRA_OF = {"train": "rl", "evaluate": "rl", "dataset": "datasets", "evolve": "es"}
+"""The extra a command's module needs beyond the core install."""
 SUMMARIES = {
     "benchmark": "every policy × scenario × seed, rolled out and reported",
     "train": "train an SB3 agent (extra rl); bound it with --cpu-budget SECONDS",
     "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
     "dataset": "write Minari datasets of analytic and lqr-kf demonstrations (extra datasets)",
+    "evolve": "train a structured (linear) policy by CMA-ES on the batched env (extra es)",
 }
 """One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
 options with their defaults."""
@@ -58,16 +60,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         module = importlib.import_module(COMMANDS[command])
     except ImportError as error:
-        if command not in NEEDS_RL:
+        if command not in EXTRA_OF:
             raise
-        extra = EXTRAS.get(command, "rl")
+        extra = EXTRA_OF[command]
         print(
             f'heave-gym {command}: needs the {extra} extra (pip install "heave_gym[{extra}]"): '
             f"{error}",
             file=sys.stderr,
         )
         return 2
-    if command in NEEDS_RL:
+    if command in EXTRA_OF:
         return int(module.main(rest, prog=f"heave-gym {command}"))
     return int(module.main(rest))
 
