@@ -150,8 +150,11 @@ def policy_description(policy: str) -> str:
     if isinstance(wall, (int, float)):
         budget.append(f"{wall / 60:.0f} min of wall time")
     trained = f", trained for {' in '.join(budget)}" if budget else ""
+    # heave_gym.rl.evolution's runs record algo "cma-es": a structured policy, not an SB3 agent
+    kind = "structured (linear, filtered) policy" if algo == "CMA-ES" else "agent"
+    library = "" if algo == "CMA-ES" else "Stable-Baselines3 "
     return (
-        f"a Stable-Baselines3 {algo} agent trained on `{env_id}` in action mode `{mode}`"
+        f"a {library}{algo} {kind} trained on `{env_id}` in action mode `{mode}`"
         f"{trained} (its metadata.json); it runs only on its own scenario.{warning}"
     )
 

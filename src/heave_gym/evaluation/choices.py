@@ -30,4 +30,7 @@ def policy_choices() -> str:
     else:
         shipped = f"{len(agents)} shipped: {agents[0]} … {agents[-1]}"
     builtins = ", ".join(BUILTIN_POLICIES)
-    return f"{builtins}, a shipped agent's name ({shipped}), or a model .zip or run folder"
+    return (
+        f"{builtins}, a shipped agent's name ({shipped}), a model .zip or run folder, or a "
+        "structured policy's policy.json (heave-gym evolve)"
+    )
