@@ -42,7 +42,10 @@ def test_observation_layout_is_the_table(mode: str) -> None:
     env = HeaveCraneEnv("A", action_mode=mode, model="kinematic")
     layout = env.task.layout
     assert len(layout.names) == env.observation_space.shape[0]
-    assert len(layout.names) == layouts.N_FIXED_OBSERVATION + env.task.action_dim
+    # the residual mode appends its base controller's entries (the default base's here)
+    base = layouts.RESIDUAL_OBSERVATION["analytic"] if mode == "residual" else ()
+    assert len(layout.names) == layouts.N_FIXED_OBSERVATION + env.task.action_dim + len(base)
+    assert layout.names[len(layout.names) - len(base) :] == tuple(e.name for e in base)
     for entry in OBSERVATION:
         name = entry.name if entry.width == 1 else f"{entry.name}_0"
         assert layout.index(name) == getattr(OBS, entry.name), entry.name
@@ -125,16 +128,19 @@ def test_residual_mode_and_analytic_controller_share_one_tool_point_command(
     calls: list[str] = []
     original = ToolPointLaw.command
 
-    def counting(self: ToolPointLaw, values: np.ndarray, columns: Any) -> np.ndarray:
+    def counting(
+        self: ToolPointLaw, values: np.ndarray, columns: Any, rows: Any = None
+    ) -> np.ndarray:
         calls.append("called")
-        return original(self, values, columns)
+        return original(self, values, columns, rows)
 
     monkeypatch.setattr(ToolPointLaw, "command", counting)
     env = HeaveCraneEnv("A", action_mode="residual", model="kinematic")
     env.reset(seed=0)
+    assert len(calls) == 1  # the env's residual base, for the reset's observation
     env.step(np.zeros(2))
-    assert len(calls) == 1  # the env's residual baseline
+    assert len(calls) == 2  # ... and for the step's
     controller = AnalyticController(HeaveCraneEnv(EnvConfig(model="kinematic")))
     obs, _ = env.reset(seed=0)
-    controller.predict(obs[None], episode_start=np.array([True]))
-    assert len(calls) == 2  # the controller's layers 1-2
+    controller.predict(obs[:-5][None], episode_start=np.array([True]))
+    assert len(calls) == 4  # the reset's, then the controller's layers 1-2

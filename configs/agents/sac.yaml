@@ -56,3 +56,33 @@ HeaveCrane-SeaState-v0: {}
 # Vessel (surge, heave and pitch of a vessel; 60 s = 3000 steps; the MRU pose in the
 # observation): the default, as SeaState.
 HeaveCrane-Vessel-v0: {}
+
+# The residual action mode (env_kwargs action_mode: residual, e.g. sac_residual_SeaState):
+# merged over the env id's block, key by key (heave_gym.rl.hyperparameters; docs/training.md,
+# "Residual RL"). As the literature sets residual RL up (issue 31; Silver et al. 2018,
+# Residual Policy Learning; Johannink et al. 2019, Residual Reinforcement Learning for Robot
+# Control), so that the untrained agent is its base controller and learns from there:
+# - zero_init: the actor's mean layer starts at zero weights and bias: the deterministic action
+#   is exactly 0, the agent reproduces its base (tests/test_residual.py).
+# - use_sde_at_warmup: the warm-up acts with the (zero-mean) policy and its gSDE noise, not
+#   uniformly in [-1, 1] (which was ±0.1 m/s of random correction for 10 000 steps).
+# - log_std_init -3: measured, the gSDE noise of the zero-initialised 64-64 actor is 0.026 of
+#   the action's range (median over A's and SeaState's base rollouts; -4: 0.0096), 1.3 mm/s
+#   at analytic.yaml's residual_speed_limit, against the base's 2-8 mm/s RMS corrections
+#   (benchmarks/residual_scale.py).
+# - ent_coef auto_0.01: SAC's "auto" starts the entropy coefficient at 1, which against
+#   rewards of about 1 per step makes the actor widen its noise first; 0.01 starts it on the
+#   rewards' scale and still adapts it to the target entropy (-2).
+# - actor_burn_in 20000: env steps (warm-up included) in which only the critic learns
+#   (heave_gym.rl.residual.ResidualSAC): 10 000 of SAC updates on the base's own transitions
+#   before the actor moves.
+residual:
+  zero_init: true
+  use_sde: true
+  use_sde_at_warmup: true
+  learning_starts: 10000
+  actor_burn_in: 20000
+  ent_coef: auto_0.01
+  policy_kwargs:
+    log_std_init: -3.0
+    net_arch: [64, 64]

@@ -33,4 +33,10 @@ lqr:                          # eq. 27–32, Bryson's rule: Q = diag(1/q4_max²,
                               # the tool-point speed the crane can give (anti-windup)
 
 toolpoint_speed_limit: 0.4    # m/s: scale of the env's tool-point-velocity action (|a| = 1)
-residual_speed_limit: 0.1     # m/s: scale of the env's residual action
+residual_speed_limit: 0.05    # m/s: scale of the env's residual action (was 0.1). The size of
+                              # the corrections the paper's law needs to act as lqr-kf
+                              # (benchmarks/residual_scale.py, seeds 1000-1004, |Δẋ_cmd,x| in
+                              # mm/s, nominal / randomised): A from 2 s on p99 33 / 40, max 38 /
+                              # 53; SeaState over the episode p99 24 / 37; only A's first 2 s
+                              # (lqr-kf at its 0.3 m/s limit) need more. 0.05 covers the rest
+                              # and halves what a bad residual can do to its base (issue 31)

@@ -76,6 +76,13 @@ def environments_markdown() -> str:
         "",
         layouts.markdown("observation"),
         "",
+        "In the `residual` action mode the observation goes on with the base controller's "
+        "command and internal state (`residual_base`: `analytic` or `lqr-kf`), as the base "
+        "holds them after computing its command from this observation "
+        "([training](training.md#residual-rl)):",
+        "",
+        layouts.markdown("residual"),
+        "",
         "## Reward",
         "",
         "Per step, from the true state: the sum of these terms (`info['reward_terms']`), "

@@ -187,6 +187,10 @@ class ToolPointLaw:
         self.filtered[index] = 0.0
         self.fresh[index] = True
 
+    STATE_NAMES = ("q4", "q4_rate", "lqr_velocity")
+    """What :meth:`state` returns, column by column: the low-passed payload angle (rad) and rate
+    (rad/s) and the LQR integral v (m/s); the env's residual observation carries them."""
+
     def __call__(
         self,
         x: np.ndarray,
@@ -195,35 +199,50 @@ class ToolPointLaw:
         xd_ref: np.ndarray,
         q4: np.ndarray,
         q4d: np.ndarray,
+        rows: np.ndarray | None = None,
     ) -> np.ndarray:
         """Command (N, 2) from positions and velocities (N, 2) and pendulum angle/rate (N,).
 
-        Advances the LQR integral by one control period.
+        Advances the LQR integral by one control period: of every row, or with ``rows``
+        (indices) of those rows only, the inputs then holding one entry per row of ``rows``.
         """
         command = xd_ref + self.kp * (x_ref - x) + self.kd * (xd_ref - xd)
         if self.compensation:
+            index: np.ndarray | slice = slice(None) if rows is None else rows
             measured = np.stack([q4, q4d], axis=1)
-            self.filtered[self.fresh] = measured[self.fresh]
-            self.fresh[:] = False
-            self.filtered += self.filter_gain * (measured - self.filtered)
-            q4, q4d = self.filtered[:, 0], self.filtered[:, 1]
+            filtered = self.filtered[index]
+            fresh = self.fresh[index]
+            filtered[fresh] = measured[fresh]
+            filtered += self.filter_gain * (measured - filtered)
+            self.filtered[index] = filtered
+            self.fresh[index] = False
             k = self.design.K[0]
-            accel = -(k[0] * q4 + k[1] * q4d)
-            self.lqr_velocity = np.clip(
-                self.washout * self.lqr_velocity + accel * self.control_period,
+            accel = -(k[0] * filtered[:, 0] + k[1] * filtered[:, 1])
+            velocity = np.clip(
+                self.washout * self.lqr_velocity[index] + accel * self.control_period,
                 -self.velocity_limit,
                 self.velocity_limit,
             )
+            self.lqr_velocity[index] = velocity
             command = command.copy()
-            command[:, 0] += self.lqr_velocity
+            command[:, 0] += velocity
         return command
 
-    def command(self, values: np.ndarray, columns: ToolPointColumns) -> np.ndarray:
+    def state(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """The law's internal state (N, 3) of every row (or of ``rows``), the columns of
+        :data:`STATE_NAMES`: filtered angle (rad), filtered rate (rad/s), LQR integral (m/s)."""
+        index: np.ndarray | slice = slice(None) if rows is None else rows
+        return np.column_stack([self.filtered[index], self.lqr_velocity[index]])
+
+    def command(
+        self, values: np.ndarray, columns: ToolPointColumns, rows: np.ndarray | None = None
+    ) -> np.ndarray:
         """Command (N, 2) (m/s, frame L) from rows of measured observation values (N, n_obs).
 
         The tool-point velocity is ẋ = J(q) q̇ at the measured joints (nominal link lengths);
         the one implementation behind the env's ``residual`` baseline and the analytic
-        controller. Advances the LQR integral by one control period.
+        controller. Advances the LQR integral by one control period (with ``rows``, indices
+        of the law's rows that ``values`` holds, of those rows only).
         """
         c = columns
         q = np.ascontiguousarray(values[:, c.q : c.q + 3])
@@ -237,4 +256,5 @@ class ToolPointLaw:
             values[:, c.reference_rate : c.reference_rate + 2],
             values[:, c.q4],
             values[:, c.q4d],
+            rows,
         )

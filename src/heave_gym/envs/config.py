@@ -35,7 +35,7 @@ from pydantic import (
     model_validator,
 )
 
-from heave_gym.envs.layouts import REWARD_TERMS
+from heave_gym.envs.layouts import RESIDUAL_BASES, REWARD_TERMS
 from heave_gym.envs.randomization import (
     DEFAULT_RANDOMIZATION,
     Randomization,
@@ -191,6 +191,10 @@ class EnvConfig(BaseModel):
         ``"hydraulic"`` (full model) or ``"kinematic"`` (steady-state actuators).
     action_mode
         ``"toolpoint_velocity"``, ``"joint_velocity"``, ``"valve"`` or ``"residual"``.
+    residual_base
+        The residual mode's base controller, whose command the action corrects: ``"analytic"``
+        (the paper's law, default) or ``"lqr-kf"`` (the model-based reference); its command
+        and internal state end the observation (docs/training.md, "Residual RL").
     control_hz, physics_hz
         Agent rate and RK4 sub-step rate (Hz); ``physics_hz / control_hz`` must be an integer.
         ``physics_hz`` None (default) is the tier's rate,
@@ -234,6 +238,7 @@ class EnvConfig(BaseModel):
     scenario_overrides: dict[str, Any] | None = None
     model: str = "hydraulic"  # one of MODEL_TIERS (checked by _choices)
     action_mode: str = "toolpoint_velocity"  # one of ACTION_MODES
+    residual_base: str = "analytic"  # one of RESIDUAL_BASES, for action_mode="residual"
     control_hz: Positive = 50.0
     physics_hz: Positive | None = None  # None: the model tier's PHYSICS_RATE
     params: dict[str, Any] | str | None = None
@@ -319,10 +324,12 @@ class EnvConfig(BaseModel):
     def _bools(cls, value: object, info: Any) -> object:
         return _strict_bool(info.field_name, value)
 
-    @field_validator("model", "action_mode", mode="before")
+    @field_validator("model", "action_mode", "residual_base", mode="before")
     @classmethod
     def _choices(cls, value: object, info: Any) -> object:
-        choices = MODEL_TIERS if info.field_name == "model" else ACTION_MODES
+        choices = {"model": MODEL_TIERS, "action_mode": ACTION_MODES}.get(
+            info.field_name, RESIDUAL_BASES
+        )
         if value not in choices:
             raise ValueError(f"{info.field_name} = {value!r}: expected one of {list(choices)}")
         return value
@@ -356,6 +363,16 @@ class EnvConfig(BaseModel):
             return RewardWeights(**value)
         except ValidationError as error:
             raise ValueError(_field_errors(error, "reward_weights")) from None
+
+    @model_validator(mode="after")
+    def _residual_base_needs_residual_mode(self) -> EnvConfig:
+        if self.residual_base != "analytic" and self.action_mode != "residual":
+            raise ValueError(
+                f"residual_base = {self.residual_base!r} with action_mode = "
+                f"{self.action_mode!r}: a base controller is what the residual mode corrects; "
+                "expected action_mode='residual' (or the default residual_base='analytic')"
+            )
+        return self
 
     @model_validator(mode="after")
     def _rates(self) -> EnvConfig:
@@ -441,6 +458,8 @@ class EnvConfig(BaseModel):
         as given."""
         out: dict[str, Any] = {}
         for name, value in self._fields().items():
+            if name == "residual_base" and value == "analytic":
+                continue  # the default: the configs that do not set it keep their content_hash
             if isinstance(value, RandomizationRanges):
                 value = value.as_json()
             elif isinstance(value, BaseModel):

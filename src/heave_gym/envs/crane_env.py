@@ -150,9 +150,9 @@ shaped actions raise ``ValueError``.
 | ``toolpoint_velocity`` (default) | 2 | tool-point velocity ``toolpoint_speed_limit``, frame L |
 | ``joint_velocity`` | 3 | ``servo.joint_velocity_limits`` |
 | ``valve`` | 3 | spool fully open |
-| ``residual`` | 2 | ``residual_speed_limit`` added to the analytic baseline's command |
+| ``residual`` | 2 | ``residual_speed_limit`` added to the base controller's command |
 
-The speed limits are analytic.yaml's (0.4 m/s and 0.1 m/s), the joint velocity limits
+The speed limits are analytic.yaml's (0.4 m/s and 0.05 m/s), the joint velocity limits
 servo.yaml's (0.3 rad/s, 0.4 rad/s, 0.12 m/s); ``analytic=`` and ``servo=`` override them.
 
 The inner layers (redundancy resolution, valve feed-forward + PID) run at the physics rate
@@ -165,6 +165,13 @@ by (value − center) / scale and clipped to the box; ``HeaveCraneEnv.observatio
 prints the numbers of a given configuration.
 
 {observation}
+
+In the ``residual`` action mode the observation goes on with the base controller's command
+and internal state (``residual_base``: ``"analytic"``, the paper's law, or ``"lqr-kf"``, the
+model-based reference), as that base holds them after computing its command from this
+observation:
+
+{residual}
 
 ## Rewards
 
@@ -213,6 +220,8 @@ with ``config`` an ``EnvConfig`` or a scenario; every setting is a field of
   mapping of its fields (set by the id); ``scenario_overrides`` deep-merged onto it.
 * ``model``: ``"hydraulic"`` (full model) or ``"kinematic"`` (steady-state actuators).
 * ``action_mode``: see above.
+* ``residual_base``: the residual mode's base controller, ``"analytic"`` (default) or
+  ``"lqr-kf"`` (another value, or a base with another action mode, raises ``ValueError``).
 * ``control_hz``, ``physics_hz``: agent and RK4 rates (Hz), the first a divisor of the second
   (``physics_hz`` default: the tier's rate).
 * ``params``, ``servo``, ``analytic``: overrides merged onto ``configs/rig/nominal.yaml`` and
@@ -239,6 +248,7 @@ or after ``close()`` raises ``gymnasium.error.ResetNeeded``.
 
 HeaveCraneEnv.__doc__ = _DOC.format(
     observation=layouts.markdown("observation"),
+    residual=layouts.markdown("residual"),
     reward=layouts.markdown("reward"),
     cost=layouts.markdown("cost"),
     truth=layouts.markdown("truth"),

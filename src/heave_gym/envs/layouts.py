@@ -36,6 +36,8 @@ __all__ = [
     "COST_TERMS",
     "OBS",
     "OBSERVATION",
+    "RESIDUAL_BASES",
+    "RESIDUAL_OBSERVATION",
     "REWARD_TERMS",
     "TRUTH",
     "CostTerm",
@@ -186,6 +188,52 @@ POSE_OBSERVATION: tuple[ObservationEntry, ...] = (
 scenario, docs/model.md §7.3); the heave-only scenarios keep the layout without them."""
 N_POSE_OBSERVATION = len(POSE_OBSERVATION)
 
+RESIDUAL_BASES = ("analytic", "lqr-kf")
+"""The base controllers of the ``residual`` action mode (``EnvConfig.residual_base``): the
+paper's law (:class:`heave_gym.control.control_laws.ToolPointLaw`) and the model-based reference
+(:class:`heave_gym.control.lqr_kf_law.LQRKFLaw`)."""
+_BASE_COMMAND = (
+    ObservationEntry(
+        "base_command_x",
+        "m/s",
+        "the base controller's tool-point velocity command x, frame L, for this "
+        "observation (the residual is added to it)",
+        _fixed(0.0, 0.5),
+    ),
+    ObservationEntry("base_command_y", "m/s", "its command y", _fixed(0.0, 0.5)),
+)
+RESIDUAL_OBSERVATION: dict[str, tuple[ObservationEntry, ...]] = {
+    "analytic": (
+        *_BASE_COMMAND,
+        ObservationEntry("base_q4", "rad",
+                         "the base's low-passed payload angle (analytic.yaml's lqr.filter_hz)",
+                         _fixed(0.0, math.pi / 2, "0, π/2 (as q4)")),
+        ObservationEntry("base_q4_rate", "rad/s", "the base's low-passed payload rate",
+                         _fixed(0.0, 5.0, "0, 5 (as q4_rate)")),
+        ObservationEntry("base_lqr_velocity", "m/s",
+                         "the base's LQR integral v, v̇ = i_ss − v/τ (lqr.washout_time)",
+                         _fixed(0.0, 0.5)),
+    ),
+    "lqr-kf": (
+        *_BASE_COMMAND,
+        ObservationEntry("base_q4", "rad",
+                         "the base's Kalman estimate of the payload angle (a priori, next "
+                         "period)", _fixed(0.0, math.pi / 2, "0, π/2 (as q4)")),
+        ObservationEntry("base_q4_rate", "rad/s", "its estimate of the payload rate",
+                         _fixed(0.0, 5.0, "0, 5 (as q4_rate)")),
+        ObservationEntry("base_imu_bias", "rad", "its estimate of the IMU angle bias",
+                         _fixed(0.0, 0.01)),
+        ObservationEntry("base_velocity", "m/s", "the base's integrated x command ∫ a dt",
+                         _fixed(0.0, 0.5)),
+    ),
+}  # fmt: skip
+"""Appended last in the ``residual`` action mode, per base controller: the base's command and
+its internal state after it computed that command from this observation, so that the critic
+sees what the residual corrects and the state the base carries between steps (its filter and
+its integrator), which the measured values alone do not determine (docs/training.md,
+"Residual RL"). The residual policy takes the base's action as input as in Silver et al. 2018
+(*Residual Policy Learning*)."""
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("alive", "+w per step (an early end forfeits the rest)", 1.0),
     RewardTerm("tracking", "−w (e/s)², e the global tool-point error", 1.0, 0.1, "m"),
@@ -284,12 +332,21 @@ N_COST_TERMS = len(COST_TERMS)
 
 
 def observation_rows(
-    rig: RigParams, servo: ServoParams, action_dim: int, platform_pose: bool = False
+    rig: RigParams,
+    servo: ServoParams,
+    action_dim: int,
+    platform_pose: bool = False,
+    residual_base: str | None = None,
 ) -> list[tuple[str, str, float, float]]:
     """(name, unit, center, scale) of every observation column of a configuration; with
-    ``platform_pose`` the measured surge and pitch (:data:`POSE_OBSERVATION`) at the end."""
+    ``platform_pose`` the measured surge and pitch (:data:`POSE_OBSERVATION`), then with
+    ``residual_base`` (the residual mode) that base's entries (:data:`RESIDUAL_OBSERVATION`),
+    at the end."""
     rows = []
-    for entry in OBSERVATION + (POSE_OBSERVATION if platform_pose else ()):
+    entries = OBSERVATION + (POSE_OBSERVATION if platform_pose else ())
+    if residual_base is not None:
+        entries += RESIDUAL_OBSERVATION[residual_base]
+    for entry in entries:
         center, scale = entry.scaling(rig, servo)
         width = action_dim if entry.width == 0 else entry.width
         if width == 1 and entry.width == 1:
@@ -306,8 +363,8 @@ def scaled(value: float, center: float, scale: float, bound: float) -> float:
 
 
 def markdown(table: str) -> str:
-    """The Markdown table of ``"observation"``, ``"reward"``, ``"cost"`` or ``"truth"``
-    (the env docstring's tables)."""
+    """The Markdown table of ``"observation"``, ``"residual"`` (the residual mode's appended
+    entries), ``"reward"``, ``"cost"`` or ``"truth"`` (the env docstring's tables)."""
     if table == "observation":
         lines = [
             "| Num | Observation | Unit | Meaning | Scaling (center, scale) |",
@@ -319,6 +376,16 @@ def markdown(table: str) -> str:
             lines.append(
                 f"| {num} | {entry.name} | {entry.unit} | {entry.meaning} | {entry.scaling.text} |"
             )
+    elif table == "residual":
+        lines = [
+            "| Base (residual_base) | Observation | Unit | Meaning | Scaling (center, scale) |",
+            "|---|---|---|---|---|",
+        ]
+        for base, entries in RESIDUAL_OBSERVATION.items():
+            lines += [
+                f"| {base} | {e.name} | {e.unit} | {e.meaning} | {e.scaling.text} |"
+                for e in entries
+            ]
     elif table == "reward":
         lines = ["| Term | Formula | Default weight w | Scale s |", "|---|---|---|---|"]
         for term in REWARD_TERMS:
@@ -331,5 +398,7 @@ def markdown(table: str) -> str:
         lines = ["| Key | Width | Unit | Meaning |", "|---|---|---|---|"]
         lines += [f"| {f.name} | {f.width} | {f.unit} | {f.meaning} |" for f in TRUTH]
     else:
-        raise ValueError(f"table = {table!r}: expected 'observation', 'reward', 'cost' or 'truth'")
+        raise ValueError(
+            f"table = {table!r}: expected 'observation', 'residual', 'reward', 'cost' or 'truth'"
+        )
     return "\n".join(lines)

@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
+from heave_gym.control.lqr_kf_law import LQRKFLaw
 from heave_gym.envs._compiled import (
     STEP_BAD_ACTION,
     STEP_OK,
@@ -36,6 +37,7 @@ from heave_gym.envs.drivers import DriverChoice
 from heave_gym.envs.layouts import (
     COST_TERMS,
     N_TRUTH,
+    RESIDUAL_OBSERVATION,
     REWARD_TERMS,
     TRUTH,
     T,
@@ -44,7 +46,7 @@ from heave_gym.envs.layouts import (
 from heave_gym.envs.scenarios import reference_vector
 from heave_gym.model import sensors
 from heave_gym.model.kinematics import inverse_kinematics
-from heave_gym.params import AnalyticParams, RigParams, ServoParams
+from heave_gym.params import AnalyticParams, RigParams, ServoParams, load_lqr_kf
 from heave_gym.sim import kernel
 from heave_gym.sim.simulator import (
     CraneBatch,
@@ -157,9 +159,13 @@ class ObservationLayout:
 
 
 def _observation_layout(
-    rig: RigParams, servo: ServoParams, action_dim: int, platform_pose: bool
+    rig: RigParams,
+    servo: ServoParams,
+    action_dim: int,
+    platform_pose: bool,
+    residual_base: str | None = None,
 ) -> ObservationLayout:
-    rows = observation_rows(rig, servo, action_dim, platform_pose)
+    rows = observation_rows(rig, servo, action_dim, platform_pose, residual_base)
     names, units, center, scale = zip(*rows, strict=True)
     return ObservationLayout(names, units, np.array(center), np.array(scale))
 
@@ -213,7 +219,11 @@ class CraneTask:
         self.action_dim = config.action_dim
         # a vessel scenario's platform surges and pitches: the observation gains its pose
         self.platform_pose = self.scenario.heave.kind == "vessel"
-        self.layout = _observation_layout(self.rig, self.servo, self.action_dim, self.platform_pose)
+        # the residual mode's base controller, whose command and state end the observation
+        self.residual_base = config.residual_base if self.action_mode == "residual" else None
+        self.layout = _observation_layout(
+            self.rig, self.servo, self.action_dim, self.platform_pose, self.residual_base
+        )
         self.obs_dim = len(self.layout.names)
         self.batch = CraneBatch(
             self.rig,
@@ -231,12 +241,20 @@ class CraneTask:
             "joint_velocity": kernel.MODE_JOINT_VELOCITY,
             "valve": kernel.MODE_VALVE,
         }[self.action_mode]
-        self.residual_law = (
-            ToolPointLaw(self.rig, self.analytic, self.control_period, n)
-            if self.action_mode == "residual"
-            else None
-        )
+        self.residual_law: ToolPointLaw | LQRKFLaw | None = None
+        if self.residual_base == "analytic":
+            self.residual_law = ToolPointLaw(self.rig, self.analytic, self.control_period, n)
+        elif self.residual_base == "lqr-kf":
+            self.residual_law = LQRKFLaw(
+                self.rig, self.analytic, load_lqr_kf(), self.control_period, n
+            )
         self._columns = ToolPointColumns.from_index(self.layout.index)
+        # the base's command for the current observation (m/s, frame L), which the residual
+        # is added to, and where its entries start in the observation (docs/training.md)
+        self._base_command = np.zeros((n, 2))
+        self._base_at = self.obs_dim
+        if self.residual_base is not None:
+            self._base_at -= len(RESIDUAL_OBSERVATION[self.residual_base])
         start = inverse_kinematics(self.rig, self.scenario.initial.tool_point)
         assert start is not None  # EnvConfig's check_scenario refuses an unreachable start
         self.start_joints = start
@@ -338,6 +356,7 @@ class CraneTask:
             self.residual_law.reset(np.array([row]))
         self.previous_action[row] = 0.0
         self._post_step(np.array([row]), self.previous_action, self._zero_diag)
+        self._advance_base(np.array([row]))
         self.terms[row] = 0.0
         self.costs[row] = 0.0
         self.started[row] = True
@@ -406,7 +425,7 @@ class CraneTask:
         if not clip_and_scale(rows, self._action_scale, self._clipped, self._was_clipped, command):
             return None
         if self.action_mode == "residual":
-            command[:, :2] += self.baseline_command()
+            command[:, :2] += self._base_command
         return self._clipped, self._was_clipped.copy()
 
     def physical_command(self, action: np.ndarray) -> np.ndarray:
@@ -415,13 +434,43 @@ class CraneTask:
         command = np.zeros((self.n, 3))
         command[:, : self.action_dim] = action * self._action_scale
         if self.action_mode == "residual":
-            command[:, :2] += self.baseline_command()
+            command[:, :2] += self._base_command
         return command
 
     def baseline_command(self) -> np.ndarray:
-        """The analytic tool-point law's command (N, 2) from the current observation."""
+        """The residual base's command (N, 2) (m/s, frame L) for the current observation, which
+        the residual action is added to (a copy)."""
         assert self.residual_law is not None
-        return self.residual_law.command(self.layout.decode(self.observation), self._columns)
+        return self._base_command.copy()
+
+    def _advance_base(self, rows: np.ndarray | None = None) -> None:
+        """The residual mode, after a step or a reset of ``rows`` (all when None): the base
+        controller computes its command from the new observation (advancing its filter and
+        integrator by one period), passed through the ``toolpoint_velocity`` action as
+        :meth:`AnalyticController.predict <heave_gym.controllers.AnalyticController.predict>`
+        gives it (clipped to ±``toolpoint_speed_limit``, rounded to float32), and that command
+        and the base's state are written into the
+        observation's last entries (``layouts.RESIDUAL_OBSERVATION``), scaled and clipped as
+        every entry. The compiled post-step does not know these entries and leaves whatever
+        in them; this overwrites them before anyone reads the observation."""
+        law = self.residual_law
+        if law is None:
+            return
+        index: np.ndarray | slice = slice(None) if rows is None else rows
+        # the law reads the measured entries only (before _base_at)
+        command = law.command(self.layout.decode(self.observation[index]), self._columns, rows)
+        # through the toolpoint_velocity action as the controller as a policy gives it (clipped
+        # to the speed limit, a float32 action), so that a zero residual is that policy's
+        # episode bit for bit (tests/test_residual.py)
+        limit = self.analytic.toolpoint_speed_limit
+        action = np.clip(command / limit, -1.0, 1.0).astype(np.float32)
+        command = action.astype(np.float64) * limit
+        self._base_command[index] = command
+        base = np.column_stack([command, law.state(rows)])
+        at = self._base_at
+        scaled = (base - self.layout.center[at:]) / self.layout.scale[at:]
+        bound = OBSERVATION_BOUND
+        self.observation[index, at:] = np.clip(scaled, -bound, bound)
 
     def advance(self, action: object) -> None:
         """Advance all rows one control period: the fused compiled step (:func:`~heave_gym.
@@ -479,6 +528,8 @@ class CraneTask:
                 f"{error}; agent action {self._clipped.tolist()} "
                 f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
             ) from error
+        if self.residual_law is not None:
+            self._advance_base()
 
     def _require_started(self) -> None:
         """Raise gymnasium's ResetNeeded, naming the rows, unless every row has an episode."""
@@ -572,6 +623,7 @@ class CraneTask:
         self.steps += 1
         self.clipped_actions += was_clipped
         self._post_step(self._all_rows, clipped, diag)
+        self._advance_base()
         self.previous_action[:] = clipped
         n = self.n
         result = {

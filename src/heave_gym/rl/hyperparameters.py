@@ -17,17 +17,51 @@ from heave_gym.rl.common import UsageError, parse_key_values
 
 __all__ = [
     "OFF_POLICY",
+    "RESIDUAL_KEYS",
     "RUN_KEYS",
     "algorithm_kwargs",
     "config_identity",
     "config_path",
+    "is_residual",
     "load_hyperparameters",
+    "residual_settings",
     "reward_normalization",
 ]
 
 OFF_POLICY = ("sac", "td3", "tqc")
 RUN_KEYS = ("policy", "n_envs", "n_timesteps", "noise_type", "noise_std", "normalize")
 """rl-zoo keys of a config block that are not constructor arguments of the algorithm."""
+RESIDUAL_KEYS = ("zero_init", "actor_burn_in")
+"""Keys of the ``residual:`` block that are not constructor arguments of SB3's SAC:
+``zero_init`` (bool, :func:`heave_gym.rl.residual.zero_residual_output`) and
+``actor_burn_in`` (env steps, :class:`heave_gym.rl.residual.ResidualSAC`)."""
+
+
+def is_residual(env_kwargs: Mapping[str, Any] | None) -> bool:
+    """Whether env arguments select the residual action mode."""
+    return (env_kwargs or {}).get("action_mode") == "residual"
+
+
+def residual_settings(hyperparameters: Mapping[str, Any]) -> tuple[bool, int]:
+    """(``zero_init``, ``actor_burn_in``) of resolved hyperparameters (default False, 0).
+
+    Raises
+    ------
+    UsageError
+        For a ``zero_init`` that is not a bool or an ``actor_burn_in`` that is not a
+        non-negative integer number of env steps.
+    """
+    zero = hyperparameters.get("zero_init", False)
+    burn_in = hyperparameters.get("actor_burn_in", 0)
+    if not isinstance(zero, bool):
+        raise UsageError(f"zero_init = {zero!r}: expected true or false")
+    if isinstance(burn_in, bool) or not isinstance(burn_in, (int, float)) or burn_in < 0:
+        raise UsageError(f"actor_burn_in = {burn_in!r}: expected a number of env steps >= 0")
+    if burn_in != int(burn_in):
+        raise UsageError(f"actor_burn_in = {burn_in!r}: expected a whole number of env steps")
+    return zero, int(burn_in)
+
+
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU")
 """``policy_kwargs.activation_fn`` names, classes of ``torch.nn``."""
@@ -67,9 +101,13 @@ def load_hyperparameters(
     env_id: str,
     config: str | Path | None = None,
     overrides: Mapping[str, Any] | None = None,
+    residual: bool = False,
 ) -> dict[str, Any]:
     """The hyperparameters of ``algo`` for ``env_id``: the config's ``default:`` block, then
-    the ``env_id`` block over it (key by key, as rl-zoo's ``<<:`` merge), then ``overrides``.
+    the ``env_id`` block over it (key by key, as rl-zoo's ``<<:`` merge), then, with
+    ``residual`` (a run in the env's residual action mode), the config's ``residual:`` block,
+    then ``overrides``. The ``residual:`` block may also hold :data:`heave_gym.rl.residual.
+    RESIDUAL_KEYS` (``zero_init``, ``actor_burn_in``; docs/training.md, "Residual RL").
 
     Values are plain YAML (numbers, strings, lists, mappings; no code). ``lin_<x>`` for
     ``learning_rate`` / ``clip_range`` is a schedule falling linearly from x to 0.
@@ -77,8 +115,9 @@ def load_hyperparameters(
     Raises
     ------
     UsageError
-        For a missing or malformed file, a top-level key that is neither ``default`` nor a
-        heave_gym env id, or a key the algorithm does not accept (named with the file).
+        For a missing or malformed file, a top-level key that is neither ``default``,
+        ``residual`` nor a heave_gym env id, or a key the algorithm does not accept (named with
+        the file).
     """
     from heave_gym.sb3 import algorithm_class, env_spec
 
@@ -93,7 +132,7 @@ def load_hyperparameters(
     if not isinstance(data, dict) or not isinstance(data.get("default"), dict):
         raise UsageError(f"--config {str(path)!r}: expected a mapping with a 'default:' block")
     for key, block in data.items():
-        if key != "default":
+        if key not in ("default", "residual"):
             try:
                 env_spec(str(key))
             except ValueError as error:
@@ -102,17 +141,29 @@ def load_hyperparameters(
                 ) from None
         if not isinstance(block, dict):
             raise UsageError(f"--config {str(path)!r}: block {key!r} is not a mapping")
-    merged = {**data["default"], **data.get(env_id, {}), **dict(overrides or {})}
+    merged = {**data["default"], **data.get(env_id, {})}
+    if residual:
+        merged.update(data.get("residual", {}))
+    merged.update(overrides or {})
     merged = _number_strings(merged)
     cls = algorithm_class(algo)
     accepted = [p for p in inspect.signature(cls.__init__).parameters if p not in _MANAGED]
-    unknown = sorted(set(merged) - set(accepted) - set(RUN_KEYS))
+    extra = RUN_KEYS + (RESIDUAL_KEYS if residual else ())
+    unknown = sorted(set(merged) - set(accepted) - set(extra))
     if unknown:
         raise UsageError(
             f"{str(path)!r} ({env_id}, with overrides {dict(overrides or {})}): unknown "
             f"hyperparameter(s) {unknown} for {cls.__name__}; expected some of "
-            f"{sorted([*accepted, *RUN_KEYS])}"
+            f"{sorted([*accepted, *extra])}"
         )
+    if residual and (set(merged) & set(RESIDUAL_KEYS)) and algo not in ("sac",):
+        raise UsageError(
+            f"{str(path)!r} ({env_id}): {sorted(set(merged) & set(RESIDUAL_KEYS))} are set "
+            f"for the residual mode, which heave_gym.rl.residual implements for sac only "
+            f"(got algo {algo!r})"
+        )
+    if residual:
+        residual_settings(merged)  # refuses bad values with the file's name
     for key in ("n_envs", "n_timesteps"):
         value = merged.get(key)
         if value is not None and not (isinstance(value, (int, float)) and value >= 1):
@@ -174,7 +225,7 @@ def algorithm_kwargs(
     """
     import torch.nn
 
-    kwargs = {k: v for k, v in hyperparameters.items() if k not in RUN_KEYS}
+    kwargs = {k: v for k, v in hyperparameters.items() if k not in RUN_KEYS + RESIDUAL_KEYS}
     for key in SCHEDULE_KEYS:
         if key in kwargs:
             kwargs[key] = _schedule(key, kwargs[key])

@@ -77,7 +77,9 @@ from heave_gym.rl.hyperparameters import (
     OFF_POLICY,
     algorithm_kwargs,
     config_identity,
+    is_residual,
     load_hyperparameters,
+    residual_settings,
     reward_normalization,
 )
 
@@ -342,12 +344,18 @@ def plan_run(options: TrainOptions) -> RunPlan:
     algo, env_id = _checked_algo_and_env(given["algo"], given["env_id"])
     seed = 0 if given["seed"] is None else int(given["seed"])
     eval_seeds = [int(s) for s in (given["eval_seeds"] or TRAIN_EVAL_SEEDS)]
+    try:
+        env_kwargs = restore_env_kwargs(given["env_kwargs"])
+    except (TypeError, ValueError) as error:
+        raise UsageError(f"--env-kwargs {given['env_kwargs']}: {error}") from None
     if stored:
         hyperparameters = dict(stored["hyperparameters"])
         config = stored.get("config")
         config = config if isinstance(config, dict) else {"name": str(config)}
     else:
-        hyperparameters = load_hyperparameters(algo, env_id, options.config, options.hyperparams)
+        hyperparameters = load_hyperparameters(
+            algo, env_id, options.config, options.hyperparams, residual=is_residual(env_kwargs)
+        )
         config = config_identity(options.config, algo)
     n_envs = int(
         given["n_envs"] if given["n_envs"] is not None else hyperparameters.get("n_envs", 1)
@@ -369,10 +377,6 @@ def plan_run(options: TrainOptions) -> RunPlan:
             f"--out {str(out)!r} holds a run already; pass --resume to continue it or choose "
             "another --out"
         )
-    try:
-        env_kwargs = restore_env_kwargs(given["env_kwargs"])
-    except (TypeError, ValueError) as error:
-        raise UsageError(f"--env-kwargs {given['env_kwargs']}: {error}") from None
     plan = RunPlan(algo, env_id, seed, n_envs, env_kwargs, hyperparameters, config, timesteps,
                    out, options, eval_seeds, stored)  # fmt: skip
     if options.resume:
@@ -403,9 +407,7 @@ def _training_env(plan: RunPlan, base_env: Any, steps: int | None, notes: list[s
 def _resumed_model(plan: RunPlan, base_env: Any, env_seed: int, notes: list[str]) -> Any:
     """The latest checkpoint that loads (a checkpoint cut short by a kill is skipped), with
     its replay buffer."""
-    from heave_gym.sb3 import algorithm_class
-
-    cls = algorithm_class(plan.algo)
+    cls = _algorithm_class(plan)
     verbose = plan.options.verbose
     for steps, path in plan.checkpoints:
         venv = _training_env(plan, base_env, steps, notes)
@@ -426,14 +428,27 @@ def _resumed_model(plan: RunPlan, base_env: Any, env_seed: int, notes: list[str]
     raise UsageError(f"--resume: no checkpoint in {str(plan.checkpoint_dir)!r} loads ({notes})")
 
 
-def _new_model(plan: RunPlan, base_env: Any, notes: list[str]) -> Any:
+def _algorithm_class(plan: RunPlan) -> type[Any]:
+    """The algorithm's SB3 class; :class:`~heave_gym.rl.residual.ResidualSAC` (critic burn-in)
+    for a residual run whose hyperparameters set ``actor_burn_in``."""
     from heave_gym.sb3 import algorithm_class
 
-    cls = algorithm_class(plan.algo)
+    if plan.algo == "sac" and residual_settings(plan.hyperparameters)[1] > 0:
+        from heave_gym.rl.residual import ResidualSAC
+
+        return ResidualSAC
+    return algorithm_class(plan.algo)
+
+
+def _new_model(plan: RunPlan, base_env: Any, notes: list[str]) -> Any:
+    cls = _algorithm_class(plan)
     venv = _training_env(plan, base_env, None, notes)
+    zero_init, burn_in = residual_settings(plan.hyperparameters)
     try:
         kwargs = algorithm_kwargs(plan.algo, plan.hyperparameters, venv.action_space.shape[0])
-        return cls(
+        if burn_in > 0:
+            kwargs["actor_burn_in"] = burn_in
+        model = cls(
             plan.hyperparameters["policy"],
             venv,
             seed=plan.seed,
@@ -442,6 +457,11 @@ def _new_model(plan: RunPlan, base_env: Any, notes: list[str]) -> Any:
             device="cpu",
             **kwargs,
         )
+        if zero_init:  # the residual's untrained action is exactly 0 (heave_gym.rl.residual)
+            from heave_gym.rl.residual import zero_residual_output
+
+            zero_residual_output(model)
+        return model
     except (TypeError, ValueError, AssertionError) as error:
         raise UsageError(
             f"{cls.__name__} does not accept the hyperparameters: {error} (resolved from "
