@@ -96,7 +96,10 @@ def test_trains_saves_and_loads(algo: str, mode: str, tmp_path: Path, short_scen
     assert on_disk["timesteps_done"] == 64 and on_disk["git_commit"] == metadata["git_commit"]
     # save -> load -> the same deterministic actions
     loaded, loaded_metadata = load_model(tmp_path / "run" / "model.zip")
-    assert type(loaded) is type(model) and loaded_metadata["algo"] == algo
+    # a residual SAC trains as heave_gym.rl.residual.ResidualSAC (its critic burn-in) and
+    # loads as the plain SAC it is for acting
+    assert isinstance(model, type(loaded)) and loaded_metadata["algo"] == algo
+    assert type(loaded) is type(model) or (algo, mode) == ("sac", "residual")
     obs = np.random.default_rng(0).uniform(-1, 1, (16, *model.observation_space.shape))
     obs = obs.astype(np.float32)
     np.testing.assert_array_equal(

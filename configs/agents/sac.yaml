@@ -68,21 +68,23 @@ HeaveCrane-Vessel-v0: {}
 #   uniformly in [-1, 1] (which was ±0.1 m/s of random correction for 10 000 steps).
 # - log_std_init -3: measured, the gSDE noise of the zero-initialised 64-64 actor is 0.026 of
 #   the action's range (median over A's and SeaState's base rollouts; -4: 0.0096), 1.3 mm/s
-#   at analytic.yaml's residual_speed_limit, against the base's 2-8 mm/s RMS corrections
-#   (benchmarks/residual_scale.py).
-# - ent_coef auto_0.01: SAC's "auto" starts the entropy coefficient at 1, which against
-#   rewards of about 1 per step makes the actor widen its noise first; 0.01 starts it on the
-#   rewards' scale and still adapts it to the target entropy (-2).
+#   at analytic.yaml's residual_speed_limit, against the 2-8 mm/s RMS corrections lqr-kf makes
+#   to the paper's law after 2 s (benchmarks/residual_scale.py).
+# - ent_coef 0.01, fixed: SAC's "auto" adapts it to the target entropy -2, far above the
+#   entropy of this small noise (about -4), so it grew at once: with auto_0.01 it rose from
+#   0.01 to 1.16 within 8 000 steps of the burn-in's end, and the agent trained 8 min on
+#   randomised A left 1.35° residual q4 on nominal A (held-out seeds 1000-1004; base 0.18°);
+#   fixed at 0.01, 0.61°. Still worse than its base (docs/training.md, "Residual RL").
 # - actor_burn_in 20000: env steps (warm-up included) in which only the critic learns
-#   (heave_gym.rl.residual.ResidualSAC): 10 000 of SAC updates on the base's own transitions
-#   before the actor moves.
+#   (heave_gym.rl.residual.ResidualSAC): 10 000 critic gradient steps on the base's own
+#   transitions before the actor moves.
 residual:
   zero_init: true
   use_sde: true
   use_sde_at_warmup: true
   learning_starts: 10000
   actor_burn_in: 20000
-  ent_coef: auto_0.01
+  ent_coef: 0.01
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]

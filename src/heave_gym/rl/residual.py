@@ -10,9 +10,9 @@ without first making it worse (docs/training.md, "Residual RL"):
 * **Zero-initialised output** (:func:`zero_residual_output`). The actor's mean layer has zero
   weights and bias, so the deterministic action is exactly 0 (tanh(0) = 0) whatever the
   observation: the untrained agent reproduces the base's episode bit for bit. Silver et al.
-  (2018, *Residual Policy Learning*, §4) initialise the residual's last layer to zero for this
-  reason; Johannink et al. (2019, *Residual Reinforcement Learning for Robot Control*) start
-  from the hand-designed controller alone.
+  (2018, *Residual Policy Learning*) initialise the residual's last layer to zero for this
+  reason; Johannink et al. (2019, *Residual Reinforcement Learning for Robot Control*) add
+  the learned policy to a hand-designed feedback controller, so learning starts from it.
 * **No uniform warm-up.** SB3's off-policy algorithms act uniformly in [−1, 1] for their first
   ``learning_starts`` steps, which in residual mode means full-scale random corrections; with
   ``use_sde_at_warmup`` the warm-up acts with the (zero-mean, small) policy instead, so the
@@ -20,8 +20,8 @@ without first making it worse (docs/training.md, "Residual RL"):
 * **Critic burn-in** (:class:`ResidualSAC`, ``actor_burn_in``). For the first ``actor_burn_in``
   env steps only the critic learns: the actor and the entropy coefficient stay as initialised.
   An untrained critic's gradient would otherwise move the actor away from the base before the
-  critic can tell a better correction from a worse one (Silver et al. 2018, §4, "a burn-in
-  period ... during which only the critic is trained").
+  critic can tell a better correction from a worse one; Silver et al. (2018) train the critic
+  alone for a burn-in period for this reason.
 
 The config keys are ``configs/agents/sac.yaml``'s ``residual:`` block, merged over the env id's
 block when the run's ``env_kwargs`` set ``action_mode: residual``
