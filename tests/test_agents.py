@@ -247,13 +247,14 @@ def test_command_line_trains_and_records_the_command(tmp_path: Path, short_scena
 
 
 def test_configs_are_plain_yaml_with_provenance() -> None:
-    """Each config has a default block and one block per env id, each after a comment; every
-    key is an argument of its algorithm, and the default config builds the model."""
+    """Each config has a default block and one block per env id (and may have a ``residual``
+    block), each after a comment; every key is an argument of its algorithm, and the default
+    config builds the model."""
     for algo in ALGORITHMS:
         path = config_dir() / "agents" / f"{algo}.yaml"
         text = path.read_text()
         data = yaml.safe_load(text)
-        assert set(data) == {"default", *ENV_IDS.values()}, algo
+        assert set(data) - {"residual"} == {"default", *ENV_IDS.values()}, algo
         lines = text.splitlines()
         for k, line in enumerate(lines):
             if re.match(r"^[A-Za-z]", line):
