@@ -197,7 +197,8 @@ _BASE_COMMAND = (
         "base_command_x",
         "m/s",
         "the base controller's tool-point velocity command x, frame L, for this "
-        "observation (the residual is added to it)",
+        "observation, as its tool-point action gives it (within ±toolpoint_speed_limit); "
+        "the residual is added to it",
         _fixed(0.0, 0.5),
     ),
     ObservationEntry("base_command_y", "m/s", "its command y", _fixed(0.0, 0.5)),
