@@ -17,8 +17,8 @@ joint_velocity       1–3: ẋ_cmd, then q̇_ref = J_W† ẋ_cmd + (I − J_W�
 valve                1–4: ẋ_cmd, q̇_ref, cylinder velocities through the moment arms C(q), and
                      the spool opening: feed-forward (eq. 19) from the measured p_A plus a PID
                      with anti-windup on the cylinder-velocity error, its state kept per row
-residual             nothing: the env itself adds the tool-point law's command and the
-                     controller returns a zero action
+residual             nothing: the env itself adds its base controller's command
+                     (``residual_base``) and the controller returns a zero action
 ==================== ===========================================================================
 
 Layers 1–2 are :class:`heave_gym.control.control_laws.ToolPointLaw` and layers 3–4 the compiled

@@ -64,7 +64,7 @@ class LQRKFController(AnalyticController):
     TypeError
         If ``env_or_task`` is not a heave_gym env or task.
     ValueError
-        In ``action_mode='residual'`` (the env adds the paper's law to the action), and for
+        In ``action_mode='residual'`` (the env adds its base controller's command), and for
         bad overrides.
     """
 
@@ -80,8 +80,10 @@ class LQRKFController(AnalyticController):
         task = _resolve_task(env_or_task)
         if task.action_mode == "residual":
             raise ValueError(
-                "action_mode='residual': the env adds the paper's tool-point law to the action, "
-                "so a controller of its own cannot act; use action_mode='toolpoint_velocity'"
+                "action_mode='residual': the env adds its base controller's command to the "
+                "action, so a controller of its own cannot act; use "
+                "action_mode='toolpoint_velocity', or residual_base='lqr-kf' for this "
+                "controller as the residual's base"
             )
         self.params = load_lqr_kf(lqr_kf)
         # compensation off: the law computes the tracking command, the x direction is replaced
