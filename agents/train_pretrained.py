@@ -4,15 +4,19 @@
     python agents/train_pretrained.py --dry-run    # list what it would train
     python agents/train_pretrained.py --executor ray --address ADDR   # one Ray task per run
 
-The shipped set is :data:`SHIPPED` × :data:`SEEDS`: SAC and PPO on scenarios A, B and C and
-residual SAC on SeaState, three training seeds each, every run single-threaded with the same
-budget (:data:`BUDGET_SECONDS` of one core, the configs' common env-step cap). Each run trains
-in ``runs/pretrained/<name>/`` (checkpoints, TensorBoard logs; not shipped) and resumes from
-its latest checkpoint when the script is run again. A finished run is copied into a temporary
-folder beside ``src/heave_gym/pretrained/<name>/`` and renamed into place in one step
-(:func:`ship`), with its logs: ``model.zip``, ``metadata.json``, ``evaluations.json`` (the
-periodic evaluation against the analytic baseline) and ``progress.csv`` when SB3 wrote one;
-the package's manifest of the shipped agents' SHA-256 is then rewritten
+The shipped set is :data:`SHIPPED` × :data:`SEEDS`: SAC and PPO on scenarios A, B and C,
+residual SAC on SeaState and a structured residual policy by CMA-ES on scenario A
+(``heave-gym evolve`` with :data:`CMA_OPTIONS`, on the randomized split), three training seeds
+each, every run single-threaded with the same budget (:data:`BUDGET_SECONDS` of one core; the
+SB3 configs' common env-step cap). Each run trains in ``runs/pretrained/<name>/``
+(checkpoints, TensorBoard logs, the CMA-ES state; not shipped) and resumes from its latest
+checkpoint (its ``state.json`` for CMA-ES) when the script is run again. A finished run is
+copied into a temporary folder beside ``src/heave_gym/pretrained/<name>/`` and renamed into
+place in one step (:func:`ship`), with its logs (:func:`shipped_files`): for an SB3 agent
+``model.zip``, ``metadata.json``, ``evaluations.json`` (the periodic evaluation against the
+analytic baseline) and ``progress.csv`` when SB3 wrote one; for a structured policy
+``policy.json``, ``metadata.json`` and ``progress.csv`` (its learning curve, one row per
+generation); the package's manifest of the shipped agents' SHA-256 is then rewritten
 (:mod:`heave_gym.evaluation.manifest`; ``--write-manifest`` rewrites it alone).
 An agent folder that exists is never retrained (delete it to retrain).
 
@@ -52,10 +56,26 @@ SHIPPED: tuple[tuple[str, str, Mapping[str, Any]], ...] = (
     ("ppo", "A", {}),
     ("ppo", "B", {}),
     ("ppo", "C", {}),
+    ("cma", "A", {"action_mode": "residual"}),
 )
-"""(algorithm, scenario, env arguments) of the shipped agents."""
+"""(algorithm, scenario, env arguments) of the shipped agents; ``cma`` is ``heave-gym evolve``
+(a structured policy), the others ``agents/train.py`` (Stable-Baselines3)."""
+CMA = "cma"
+"""The algorithm name of :data:`SHIPPED` trained by ``heave-gym evolve``."""
+CMA_OPTIONS = ("--split", "randomized", "--init", "zero", "--sigma", "0.002",
+               "--seeds-per-candidate", "4")  # fmt: skip
+"""``heave-gym evolve``'s options of the shipped CMA-ES runs, those of the measurement in
+docs/training.md ("Structured policies by CMA-ES"): trained on the randomized split, from the
+zero parameters (in residual mode: the analytic baseline), step size 0.002, 4 training seeds
+per candidate and generation, CMA-ES's default population."""
 SHIPPED_FILES = ("model.zip", "metadata.json", "evaluations.json")
-"""A run's files every shipped agent holds; ``progress.csv`` is copied too when present."""
+"""A Stable-Baselines3 run's files every shipped SB3 agent holds; ``progress.csv`` is copied
+too when present."""
+STRUCTURED_FILES = ("policy.json", "metadata.json", "progress.csv")
+"""A ``heave-gym evolve`` run's files a shipped structured policy holds (not its CMA-ES
+``state.json``: ≈ 1 MB of covariance that only ``--resume`` needs)."""
+OPTIONAL_FILES = ("progress.csv",)
+"""Copied when the run wrote them."""
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMBA_NUM_THREADS")  # fmt: skip
 
@@ -82,6 +102,17 @@ class Job:
 
         return ENV_IDS[self.scenario]
 
+    @property
+    def files(self) -> tuple[str, ...]:
+        """The run's files its shipped folder must hold (:func:`shipped_files`)."""
+        return shipped_files(self.algo)
+
+
+def shipped_files(algo: str) -> tuple[str, ...]:
+    """The files a shipped agent of ``algo`` holds: :data:`STRUCTURED_FILES` for
+    :data:`CMA`, :data:`SHIPPED_FILES` for the SB3 algorithms."""
+    return STRUCTURED_FILES if algo == CMA else SHIPPED_FILES
+
 
 def missing(pretrained: Path = PRETRAINED, seeds: Sequence[int] = SEEDS) -> list[Job]:
     """The jobs of the shipped set whose agent folder does not exist yet."""
@@ -91,26 +122,37 @@ def missing(pretrained: Path = PRETRAINED, seeds: Sequence[int] = SEEDS) -> list
 
 
 def command(job: Job, runs: Path = RUNS, budget: float = BUDGET_SECONDS) -> list[str]:
-    """The ``agents/train.py`` command of ``job``: one thread, the budget, ``--resume`` when
-    its run folder holds a checkpoint."""
+    """The command of ``job``: ``agents/train.py`` (SB3) or ``heave-gym evolve`` (CMA-ES,
+    :data:`CMA_OPTIONS`), one thread, the budget, ``--resume`` when its run folder holds a
+    checkpoint (CMA-ES: its ``state.json``)."""
     run = runs / job.name
     # paths relative to the checkout (the run's cwd): the metadata records the command, and
     # a shipped agent names no folder of the machine it was trained on
-    args = [sys.executable, os.path.join("agents", "train.py"), "--algo", job.algo,
-            "--env", job.env_id, "--seed", str(job.seed),
-            "--out", os.path.relpath(run, ROOT),
-            "--cpu-budget", f"{budget:g}", "--threads", "1", "--no-progress-bar",
-            "--verbose", "0"]  # fmt: skip
-    if any((run / "checkpoints").glob("*.zip")):
+    out = os.path.relpath(run, ROOT)
+    if job.algo == CMA:
+        from heave_gym.rl.evolution import STATE_FILE
+
+        args = [sys.executable, "-m", "heave_gym.cli", "evolve", "--env", job.env_id,
+                "--seed", str(job.seed), "--out", out, "--cpu-budget", f"{budget:g}",
+                *CMA_OPTIONS, "--quiet"]  # fmt: skip
+        resume = (run / STATE_FILE).is_file()
+    else:
+        args = [sys.executable, os.path.join("agents", "train.py"), "--algo", job.algo,
+                "--env", job.env_id, "--seed", str(job.seed), "--out", out,
+                "--cpu-budget", f"{budget:g}", "--threads", "1", "--no-progress-bar",
+                "--verbose", "0"]  # fmt: skip
+        resume = any((run / "checkpoints").glob("*.zip"))
+    if resume:
         args.append("--resume")
     if job.env_kwargs:
         args += ["--env-kwargs", *(f"{k}={v}" for k, v in job.env_kwargs.items())]
     return args
 
 
-def ship(run: Path, target: Path) -> None:
-    """Copy a finished run's files into ``target`` atomically: into a temporary folder beside
-    it, then one rename, so ``target`` never exists half-written.
+def ship(run: Path, target: Path, files: Sequence[str] = SHIPPED_FILES) -> None:
+    """Copy a finished run's ``files`` (and :data:`OPTIONAL_FILES` it wrote) into ``target``
+    atomically: into a temporary folder beside it, then one rename, so ``target`` never exists
+    half-written.
 
     Raises
     ------
@@ -121,14 +163,14 @@ def ship(run: Path, target: Path) -> None:
     """
     if target.exists():
         raise FileExistsError(f"{target.name}: already shipped; delete it to retrain")
-    absent = [name for name in SHIPPED_FILES if not (run / name).is_file()]
+    absent = [name for name in files if not (run / name).is_file()]
     if absent:
         raise FileNotFoundError(f"run {run.name}: missing {absent}; nothing shipped")
     partial = target.parent / f".{target.name}.partial"
     shutil.rmtree(partial, ignore_errors=True)  # a copy that an earlier call did not finish
     partial.mkdir(parents=True)
     try:
-        for name in (*SHIPPED_FILES, "progress.csv"):
+        for name in dict.fromkeys((*files, *OPTIONAL_FILES)):
             if (run / name).is_file():
                 shutil.copy2(run / name, partial / name)
         os.replace(partial, target)
@@ -162,14 +204,15 @@ def run_all(
     """Train ``jobs`` (``parallel`` at a time locally; as Ray tasks of one CPU each with
     ``executor="ray"``), shipping each into ``pretrained`` as it finishes; the number of runs
     that failed. ``extra`` arguments are appended to every run's command (smoke tests: a
-    ``--timesteps`` cap; not the protocol)."""
+    ``--timesteps`` or ``--generations`` cap; not the protocol)."""
     commands = {job.name: [*command(job, runs=runs, budget=budget), *extra] for job in jobs}
+    files = {job.name: job.files for job in jobs}
     failed = 0
 
     def finished(name: str, code: int) -> None:
         nonlocal failed
         if code == 0:
-            ship(runs / name, pretrained / name)
+            ship(runs / name, pretrained / name, files[name])
             write_manifest(pretrained)  # a shipped agent loads only as the manifest lists
             print(f"shipped {name}", flush=True)
         else:

@@ -170,7 +170,8 @@ def _state(out: Path) -> dict:
 
 
 def _curve(state: dict) -> list[dict]:
-    return [{k: v for k, v in row.items() if k != "cpu_time"} for row in state["history"]]
+    return [{k: v for k, v in row.items() if k not in ("cpu_time", "wall_time")}
+            for row in state["history"]]  # fmt: skip
 
 
 def test_resumed_run_continues_as_an_uninterrupted_one(tmp_path: Path) -> None:

@@ -29,6 +29,7 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 
 import cloudpickle
+from agents import train_pretrained
 from sb3_contrib import TQC
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common import save_util
@@ -131,7 +132,12 @@ def no_unpickling(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 # --- the shipped agents: the safe path, bit for bit SB3's -----------------------------------
-@pytest.mark.parametrize("name", sorted(pretrained_agents()))
+SB3_AGENTS = sorted(name for name, path in pretrained_agents().items() if path.suffix == ".zip")
+"""The shipped SB3 agents (``model.zip``); the others are structured policies (``policy.json``)."""
+STRUCTURED_AGENTS = sorted(set(pretrained_agents()) - set(SB3_AGENTS))
+
+
+@pytest.mark.parametrize("name", SB3_AGENTS)
 def test_every_shipped_agent_loads_safely_with_sb3s_actions(name: str, monkeypatch) -> None:
     path = pretrained_agents()[name]
     metadata = read_metadata(path)
@@ -152,11 +158,36 @@ def test_every_shipped_agent_loads_safely_with_sb3s_actions(name: str, monkeypat
     _same_actions(reference, policy, observations)
 
 
+@pytest.mark.parametrize("name", STRUCTURED_AGENTS)
+def test_every_shipped_structured_policy_reloads_bit_identically(name: str, monkeypatch) -> None:
+    """No SB3 load for a structured policy: the registry's load (manifest checked, nothing
+    unpickled) acts as the file read directly, on batches and episode restarts."""
+    from heave_gym.controllers.structured import StructuredPolicy, load_structured_policy
+
+    path = pretrained_agents()[name]
+    direct = load_structured_policy(path)
+    with monkeypatch.context() as patch:
+        _refuse_unpickling(patch)
+        policy, metadata, label = load_policy(name)
+    assert isinstance(policy, StructuredPolicy) and label == name
+    assert metadata == read_metadata(path) and metadata["algo"] == "cma-es"
+    observations = _observations(policy.observation_space).reshape(30, 10, -1)
+    for step, batch in enumerate(observations):  # 30 steps of 10 rows, restarted at step 15
+        starts = np.full(len(batch), step in (0, 15))
+        want, _ = direct.predict(batch, episode_start=starts)
+        got, _ = policy.predict(batch, episode_start=starts)
+        assert np.array_equal(got, want)
+
+
 def test_the_shipped_agents_are_ppo_and_sac_with_residual_ones() -> None:
-    """What the parametrised test covers (the other algorithms: the next test)."""
+    """What the parametrised tests cover (the other algorithms: the next test): SB3's PPO and
+    SAC, residual SAC, and structured residual policies by CMA-ES."""
     kinds = {(read_metadata(p)["algo"], read_metadata(p)["env_kwargs"].get("action_mode"))
              for p in pretrained_agents().values()}  # fmt: skip
-    assert kinds == {("ppo", None), ("sac", None), ("sac", "residual")}
+    sb3 = {("ppo", None), ("sac", None), ("sac", "residual")}
+    assert sb3 <= kinds <= {*sb3, ("cma-es", "residual")}
+    assert all(read_metadata(pretrained_agents()[n])["algo"] == "cma-es"
+               for n in STRUCTURED_AGENTS)  # fmt: skip
 
 
 def _box_env(low: float, high: float) -> gym.Env:
@@ -375,8 +406,9 @@ def test_the_manifest_lists_every_shipped_agent_and_file() -> None:
     assert directory is not None
     listed = json.loads((directory / manifest_module.MANIFEST_NAME).read_text())["sha256"]
     assert set(listed) == set(pretrained_agents())
-    for name in pretrained_agents():
-        assert set(listed[name]) >= {"model.zip", "metadata.json", "evaluations.json"}
+    for name, path in pretrained_agents().items():
+        algo = "cma" if path.name == "policy.json" else "sac"  # the kinds' files
+        assert set(listed[name]) >= set(train_pretrained.shipped_files(algo)), name
         manifest_module.check_agent(directory, name)  # raises on a difference
 
 

@@ -150,13 +150,18 @@ def policy_description(policy: str) -> str:
     if isinstance(wall, (int, float)):
         budget.append(f"{wall / 60:.0f} min of wall time")
     trained = f", trained for {' in '.join(budget)}" if budget else ""
-    # heave_gym.rl.evolution's runs record algo "cma-es": a structured policy, not an SB3 agent
-    kind = "structured (linear, filtered) policy" if algo == "CMA-ES" else "agent"
-    library = "" if algo == "CMA-ES" else "Stable-Baselines3 "
     return (
-        f"a {library}{algo} {kind} trained on `{env_id}` in action mode `{mode}`"
+        f"a {_kind(algo)} trained on `{env_id}` in action mode `{mode}`"
         f"{trained} (its metadata.json); it runs only on its own scenario.{warning}"
     )
+
+
+def _kind(algo: str) -> str:
+    """What a trained policy of ``algo`` (upper case) is: heave_gym.rl.evolution's runs record
+    algo ``cma-es``, a structured policy, not an SB3 agent."""
+    if algo == "CMA-ES":
+        return "CMA-ES structured (linear, filtered) policy"
+    return f"Stable-Baselines3 {algo} agent"
 
 
 def _stale_policies(policies: Sequence[str]) -> set[str]:
@@ -190,7 +195,7 @@ def group_description(group: str, runs: Sequence[str]) -> str:
         low, high = (f"{int(v):,}".replace(",", " ") for v in (min(steps), max(steps)))
         budget = f", {low}–{high} steps per run" if low != high else f", {low} steps per run"
     names = ", ".join(f"`{run}`" for run in runs)
-    line = (f"{len(runs)} training runs ({names}) of a Stable-Baselines3 {algo} agent on "
+    line = (f"{len(runs)} training runs ({names}) of a {_kind(algo)} on "
             f"`{first.get('env_id', '?')}` in action mode `{mode}`{budget}; runs only on its "
             "own scenario.")  # fmt: skip
     notes = [agent_staleness(run) for run in runs]

@@ -369,6 +369,9 @@ class StructuredPolicy:
         path.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps(self.as_data(), indent=1, allow_nan=False)
         handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(handle, 0o666 & ~umask)  # mkstemp's 0600 would hide a shipped policy
         try:
             with os.fdopen(handle, "w", encoding="utf-8") as stream:
                 stream.write(text)

@@ -1,6 +1,8 @@
 """The manifest of the shipped agents: the SHA-256 of every file of each agent folder of
-package data ``heave_gym/pretrained/`` (``model.zip``, ``metadata.json``,
-``evaluations.json``, ``progress.csv`` when shipped), in ``pretrained/manifest.json``.
+package data ``heave_gym/pretrained/`` (an SB3 agent's ``model.zip``, ``metadata.json``,
+``evaluations.json``, ``progress.csv`` when shipped; a structured policy's ``policy.json``,
+``metadata.json``, ``progress.csv``), in ``pretrained/manifest.json``. An agent folder is one
+holding a model file (:func:`agent_model_file`).
 
 A shipped agent is loaded only if its folder holds exactly the files the manifest lists, each
 with its listed hash (:func:`check_agent`): an agent modified after release (a replaced
@@ -21,7 +23,15 @@ from typing import Any
 
 from heave_gym.evaluation.records import file_sha256, write_atomic
 
-__all__ = ["MANIFEST_NAME", "ManifestError", "agent_hashes", "check_agent", "write_manifest"]
+__all__ = [
+    "MANIFEST_NAME",
+    "ManifestError",
+    "agent_folders",
+    "agent_hashes",
+    "agent_model_file",
+    "check_agent",
+    "write_manifest",
+]
 
 MANIFEST_NAME = "manifest.json"
 """The manifest's file name in the shipped agents' folder."""
@@ -35,6 +45,30 @@ class ManifestError(ValueError):
     """A shipped agent that differs from the manifest, or a missing or unreadable manifest."""
 
 
+def agent_model_file(folder: Path) -> Path | None:
+    """The model file of an agent folder: its SB3 ``model.zip``, else a structured policy's
+    ``policy.json`` (:data:`heave_gym.controllers.structured.POLICY_FILE`); None when it holds
+    neither (then it is no agent folder)."""
+    from heave_gym.controllers.structured import POLICY_FILE
+
+    for name in ("model.zip", POLICY_FILE):
+        path = Path(folder) / name
+        if path.is_file():
+            return path
+    return None
+
+
+def agent_folders(directory: Path) -> dict[str, Path]:
+    """The agents of ``directory`` by name (the folder's name): each folder holding a model
+    file (:func:`agent_model_file`), with that file; ``{}`` when ``directory`` is no folder."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return {}
+    found = {folder.name: agent_model_file(folder) for folder in sorted(directory.iterdir())
+             if folder.is_dir() and not folder.name.startswith(".")}  # fmt: skip
+    return {name: path for name, path in found.items() if path is not None}
+
+
 def agent_hashes(folder: Path) -> dict[str, str]:
     """SHA-256 (hex) of each file in an agent folder, by file name."""
     return {
@@ -43,14 +77,10 @@ def agent_hashes(folder: Path) -> dict[str, str]:
 
 
 def write_manifest(directory: Path) -> Path:
-    """Write ``directory/manifest.json`` for every agent folder (one holding ``model.zip``)
-    in ``directory``; returns its path."""
+    """Write ``directory/manifest.json`` for every agent folder of ``directory``
+    (:func:`agent_folders`); returns its path."""
     directory = Path(directory)
-    agents = {
-        path.parent.name: agent_hashes(path.parent)
-        for path in sorted(directory.glob("*/model.zip"))
-        if path.is_file()
-    }
+    agents = {name: agent_hashes(path.parent) for name, path in agent_folders(directory).items()}
     document = {"about": _ABOUT, "sha256": agents}
     target = directory / MANIFEST_NAME
     write_atomic(target, (json.dumps(document, indent=1, sort_keys=True) + "\n").encode())

@@ -29,7 +29,12 @@ from typing import Any
 import numpy as np
 
 from heave_gym.evaluation.inference import pin_mkl_code_path
-from heave_gym.evaluation.manifest import ManifestError, check_agent
+from heave_gym.evaluation.manifest import (
+    ManifestError,
+    agent_folders,
+    agent_model_file,
+    check_agent,
+)
 
 __all__ = [
     "BASELINE",
@@ -170,14 +175,12 @@ def pretrained_dir() -> Path | None:
 
 
 def pretrained_agents(directory: Path | None = None) -> dict[str, Path]:
-    """Shipped agents by name: ``<name>/model.zip`` in ``directory`` (default
-    :func:`pretrained_dir`)."""
+    """Shipped agents by name, each with its model file: the folders of ``directory``
+    (default :func:`pretrained_dir`) holding an SB3 ``model.zip`` or a structured policy's
+    ``policy.json`` (:func:`~heave_gym.evaluation.manifest.agent_folders`, the one definition
+    the manifest uses too)."""
     directory = directory if directory is not None else pretrained_dir()
-    if directory is None or not directory.is_dir():
-        return {}
-    return {
-        path.parent.name: path for path in sorted(directory.glob("*/model.zip")) if path.is_file()
-    }
+    return {} if directory is None else agent_folders(directory)
 
 
 def model_path(name: str) -> Path | None:
@@ -186,14 +189,10 @@ def model_path(name: str) -> Path | None:
     a name that is none of these."""
     if name in BUILTIN_POLICIES:
         return None
-    path = pretrained_agents().get(name, Path(name))
-    if path.is_dir():
-        from heave_gym.controllers.structured import POLICY_FILE
-
-        structured = path / POLICY_FILE
-        zipped = path / "model.zip"
-        path = structured if structured.is_file() and not zipped.is_file() else zipped
-    return path if path.is_file() else None
+    path: Path | None = pretrained_agents().get(name, Path(name))
+    if path is not None and path.is_dir():
+        path = agent_model_file(path)
+    return path if path is not None and path.is_file() else None
 
 
 def agent_metadata(name: str) -> dict[str, Any]:

@@ -102,11 +102,22 @@ def env_identity(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> di
 
 
 def retrain_command(metadata: Mapping[str, Any]) -> str:
-    """The ``heave-gym train`` command that trains an agent like the one ``metadata``
-    describes on today's env (its algorithm, env id, seed and env arguments)."""
+    """The command that trains an agent like the one ``metadata`` describes on today's env
+    (its algorithm, env id, seed and env arguments): ``heave-gym train``, or ``heave-gym
+    evolve`` for a structured policy (algorithm ``cma-es``, with its split, start, step size,
+    seeds per candidate and CPU budget)."""
     algo = metadata.get("algo") or "<algo>"
     env_id = metadata.get("env_id") or "<env id>"
-    words = ["heave-gym", "train", "--algo", str(algo), "--env", str(env_id)]
+    if algo == "cma-es":  # heave_gym.rl.evolution's ALGO
+        words = ["heave-gym", "evolve", "--env", str(env_id)]
+        for flag, key in (("--split", "split"), ("--init", "init"), ("--sigma", "sigma0"),
+                          ("--seeds-per-candidate", "seeds_per_candidate"),
+                          ("--cpu-budget", "cpu_budget")):  # fmt: skip
+            if metadata.get(key) is not None:
+                words += [flag, f"{metadata[key]:g}" if isinstance(metadata[key], float)
+                          else str(metadata[key])]  # fmt: skip
+    else:
+        words = ["heave-gym", "train", "--algo", str(algo), "--env", str(env_id)]
     if metadata.get("seed") is not None:
         words += ["--seed", str(metadata["seed"])]
     env_kwargs = metadata.get("env_kwargs") or {}

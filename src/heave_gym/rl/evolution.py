@@ -29,7 +29,10 @@ after every generation:
   eigendecomposition), its random generator, the counters and the learning curve, from which
   ``--resume`` continues bit for bit as an uninterrupted run would;
 * ``metadata.json``: as ``heave-gym train`` writes it (algorithm, env id and arguments,
-  ``env_identity``, seeds, env steps, CPU seconds, command, git commit, versions).
+  ``env_identity``, seeds, env steps, CPU seconds, command, git commit, versions);
+* ``progress.csv``: the learning curve, one row per generation (:data:`PROGRESS_COLUMNS`,
+  named as SB3's ``progress.csv`` so ``heave-gym benchmark --training-logs`` draws it): the
+  mean's return on that generation's training seeds against env steps, wall and CPU time.
 
 ``--cpu-budget SECONDS`` bounds the CPU time of the run over all its sessions (the initial fit
 and the generations; a generation that would end past the budget is cut off and not counted);
@@ -93,6 +96,23 @@ INITS = ("zero", "analytic", "lqr-kf")
 """Start points: the zero parameters (zero action; the baseline in ``action_mode=residual``),
 or a least-squares fit of the policy to a built-in teacher's actions along its own episodes."""
 STATE_FILE = "state.json"
+PROGRESS_FILE = "progress.csv"
+PROGRESS_COLUMNS = {
+    "time/total_timesteps": "env_steps",
+    "time/wall_time": "wall_time",
+    "time/learning_cpu_time": "cpu_time",
+    "rollout/ep_rew_mean": "mean_return",
+    "cma/generation": "generation",
+    "cma/best_return": "best_return",
+    "cma/median_return": "median_return",
+    "cma/sigma": "sigma",
+}
+"""``progress.csv``'s columns and the learning-curve entries (``state.json``'s ``history``)
+they hold: env steps, wall and CPU seconds (s, over all sessions, the start's rollout
+included) at the generation's end, the distribution mean's and the best and median
+candidates' mean episode return on the generation's training seeds, the step size after it.
+SB3's names where they mean the same (``rollout/ep_rew_mean``: a return on training
+episodes, as SB3's is)."""
 STATE_FORMAT = "heave_gym.cma_state"
 SEED_LOW = 2000
 """Training seeds are drawn from [SEED_LOW, 2³¹): above every seed the protocol reserves."""
@@ -592,15 +612,31 @@ def _cma_version() -> str | None:
     return str(cma.__version__)
 
 
+def _progress_csv(history: Sequence[Mapping[str, Any]]) -> bytes:
+    """``progress.csv`` of a learning curve (:data:`PROGRESS_COLUMNS`; empty where a row of
+    an older run lacks an entry)."""
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(PROGRESS_COLUMNS)
+    for row in history:
+        writer.writerow([repr(row[key]) if isinstance(row.get(key), float) else row.get(key, "")
+                         for key in PROGRESS_COLUMNS.values()])  # fmt: skip
+    return buffer.getvalue().encode()
+
+
 def _save(run: _Run, status: str, session: dict[str, Any]) -> StructuredPolicy:
     """policy.json (the mean), state.json (the commit point of a generation), metadata.json,
-    each atomically."""
+    progress.csv, each atomically."""
     metadata = json_ready(_metadata(run, status, session))
     policy = StructuredPolicy(run.structure, run.cma.mean, metadata)
     policy.save(run.out / POLICY_FILE)
     encoded = json.dumps(json_ready(_state_data(run)), allow_nan=False).encode()
     write_atomic(run.out / STATE_FILE, encoded)
     write_atomic(run.out / "metadata.json", json.dumps(metadata, indent=1).encode())
+    write_atomic(run.out / PROGRESS_FILE, _progress_csv(run.history))
     return policy
 
 
@@ -693,7 +729,7 @@ def _loop(
                 "generation": generation, "env_steps": run.env_steps, "cpu_time": run.cpu_time,
                 "mean_return": float(fitness[-1]), "best_return": float(fitness[:-1].max()),
                 "median_return": float(np.median(fitness[:-1])), "sigma": run.cma.sigma,
-                "seeds": seeds,
+                "wall_time": run.wall_time, "seeds": seeds,
             })  # fmt: skip
             _save(run, "running", session)
             if opts.verbose:
