@@ -274,14 +274,20 @@ gained the ``stillness`` bonus (paid on A; a zero-weight term elsewhere, but the
 are part of every env's identity) and the ``payload`` term, and C's and SeaState's primary
 metric became the RMS payload error (the scenario file is part of the identity). Their agents
 are stale until retrained."""
+TRAINED_BEFORE_THE_CHANGE = ("af2599a6eb", "630ee59019", "8ab62fc1db")
+"""The commits the shipped agents of :data:`CHANGED_SINCE_TRAINING` were trained at; an agent
+trained later (a retrained or a new family, the CMA-ES one) is current."""
 
 
 def test_the_agents_trained_on_today_s_envs_are_current() -> None:
-    """The protocol's set (``<algo>_<scenario>_s<seed>``) records the env identity it was
-    trained on; on today's package it is not stale, but for the scenarios changed since
-    (:data:`CHANGED_SINCE_TRAINING`), whose agents are."""
+    """The protocol's set (``<algo>_<scenario>_s<seed>``, SB3 agents and structured policies
+    alike) records the env identity it was trained on; on today's package it is not stale,
+    but for the agents trained before their scenario changed (:data:`CHANGED_SINCE_TRAINING`,
+    :data:`TRAINED_BEFORE_THE_CHANGE`), which are."""
     recorded = [name for name in pretrained_agents() if "env_identity" in agent_metadata(name)]
     assert recorded, "the package ships agents trained under the protocol"
     for name in recorded:
-        changed = agent_metadata(name).get("env_id") in CHANGED_SINCE_TRAINING
+        metadata = agent_metadata(name)
+        changed = metadata.get("env_id") in CHANGED_SINCE_TRAINING and str(
+            metadata.get("git_commit")).startswith(TRAINED_BEFORE_THE_CHANGE)  # fmt: skip
         assert (agent_staleness(name) is not None) == changed, name
