@@ -62,12 +62,13 @@ SHIPPED: tuple[tuple[str, str, Mapping[str, Any]], ...] = (
 (a structured policy), the others ``agents/train.py`` (Stable-Baselines3)."""
 CMA = "cma"
 """The algorithm name of :data:`SHIPPED` trained by ``heave-gym evolve``."""
-CMA_OPTIONS = ("--split", "randomized", "--init", "zero", "--sigma", "0.002",
+CMA_OPTIONS = ("--split", "randomized", "--init", "zero", "--sigma", "0.004",
                "--seeds-per-candidate", "4")  # fmt: skip
-"""``heave-gym evolve``'s options of the shipped CMA-ES runs, those of the measurement in
-docs/training.md ("Structured policies by CMA-ES"): trained on the randomized split, from the
-zero parameters (in residual mode: the analytic baseline), step size 0.002, 4 training seeds
-per candidate and generation, CMA-ES's default population."""
+"""``heave-gym evolve``'s options of the shipped CMA-ES runs: trained on the randomized split,
+from the zero parameters (in residual mode: the analytic baseline), 4 training seeds per
+candidate and generation, CMA-ES's default population, step size 0.004: the measurement of
+docs/training.md ("Structured policies by CMA-ES") used 0.002 with ``residual_speed_limit``
+0.1 m/s, and the limit is now 0.05 m/s, so 0.004 explores the same tool-point speeds."""
 SHIPPED_FILES = ("model.zip", "metadata.json", "evaluations.json")
 """A Stable-Baselines3 run's files every shipped SB3 agent holds; ``progress.csv`` is copied
 too when present."""
