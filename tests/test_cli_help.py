@@ -1,4 +1,4 @@
-"""``heave-gym train|evaluate|benchmark --help``: every option says what it does and what it
+"""``heave-gym train|evaluate|benchmark|curves --help``: every option says what it does and what it
 defaults to, and every list of choices names what the registries hold."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ import pytest
 
 from heave_gym import cli
 from heave_gym.benchmark import cli as benchmark_cli
+from heave_gym.benchmark import curves as curves_cli
 from heave_gym.envs import ENV_IDS, MODEL_TIERS
 from heave_gym.evaluation import BUILTIN_POLICIES, pretrained_agents
 from heave_gym.evaluation.choices import EXECUTORS, policy_choices, scenario_choices
@@ -23,7 +24,10 @@ PARSERS = {
     "train": train_cli.build_parser,
     "evaluate": evaluate_cli.build_parser,
     "benchmark": benchmark_cli.build_parser,
+    "curves": curves_cli.build_parser,
 }
+MIN_OPTIONS = {"curves": 2}
+"""Commands with fewer than eight options (the figure of runs takes their folders and --out)."""
 FLAGS = (argparse._StoreTrueAction, argparse._StoreFalseAction)
 """Switches: off unless given, their help says what the default does instead."""
 
@@ -47,7 +51,7 @@ def _help(command: str, option: str) -> str:
 @pytest.mark.parametrize("command", PARSERS)
 def test_every_option_has_a_help_that_states_its_default(command: str) -> None:
     options = _options(command)
-    assert len(options) >= 8
+    assert len(options) >= MIN_OPTIONS.get(command, 8)
     for name, action in options.items():
         text = _help(command, name)
         assert len(text) >= 15, f"{command} {name}: no help text"

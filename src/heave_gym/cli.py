@@ -1,7 +1,8 @@
-"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate [...]``.
+"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|curves [...]``.
 
 ``benchmark`` is :mod:`heave_gym.benchmark`; ``train`` and ``evaluate`` are
-:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra).
+:mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra);
+``curves`` is :mod:`heave_gym.benchmark.curves` (extras ``rl`` and ``plot``).
 """
 
 from __future__ import annotations
@@ -17,13 +18,16 @@ COMMANDS = {
     "benchmark": "heave_gym.benchmark.cli",
     "train": "heave_gym.rl.train",
     "evaluate": "heave_gym.rl.evaluate",
+    "curves": "heave_gym.benchmark.curves",
 }
 """Each command and the module whose ``main(argv)`` runs it."""
-NEEDS_RL = ("train", "evaluate")
+NEEDS_RL = ("train", "evaluate", "curves")
 SUMMARIES = {
     "benchmark": "every policy × scenario × seed, rolled out and reported",
     "train": "train an SB3 agent (extra rl); bound it with --cpu-budget SECONDS",
     "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
+    "curves": "learning curves of training runs against env steps and CPU time, with the "
+    "references (extras rl, plot)",
 }
 """One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
 options with their defaults."""

@@ -293,6 +293,11 @@ class BaselineEvalCallback(BaseCallback):
         Run folder: ``evaluations.json`` and ``best_model.zip`` are written there.
     history
         Earlier evaluations (a resumed run's ``evaluations.json``).
+    cpu_clock
+        The run's CPU time of learning (s, earlier sessions included), recorded with each
+        evaluation as ``learning_cpu_time``: ``heave-gym train`` passes its budget's clock
+        (:attr:`CpuTimeBudget.spent`), so the curve's CPU axis and the budget are one clock.
+        None: this process's CPU time since learning started, after the last evaluation's.
     """
 
     def __init__(
@@ -304,6 +309,7 @@ class BaselineEvalCallback(BaseCallback):
         out: Path,
         history: list[dict[str, Any]] | None = None,
         verbose: int = 1,
+        cpu_clock: Callable[[], float] | None = None,
     ) -> None:
         super().__init__(verbose)
         from heave_gym.sb3 import make_vec_env
@@ -314,16 +320,34 @@ class BaselineEvalCallback(BaseCallback):
         self.out = Path(out)
         self.venv = make_vec_env(env_id, len(self.seeds), monitor=False, **dict(env_kwargs))
         self.history = list(history or [])
+        self.cpu_clock = cpu_clock
         self.baseline: dict[str, Any] | None = None
         self.last_result: dict[str, Any] | None = None
         self.last_eval = -1
-        returns = [h["agent"]["episode_return"] for h in self.history]
-        self.best_return = max(returns) if returns else -math.inf
+        self.best_return = -math.inf
+        self.continue_from(math.inf)
         # wall and CPU time of the run: earlier sessions' (a resumed run) plus this one's
         self.wall_offset = _last_time(self.history, "wall_time")
         self.cpu_offset = _last_time(self.history, "learning_cpu_time")
         self.session_start = time.monotonic()
         self.session_cpu_start = time.process_time()
+
+    def continue_from(self, steps: float) -> None:
+        """Keep only the earlier evaluations at or before ``steps`` env steps: a run resumed
+        from a checkpoint older than its last evaluations (a killed session) repeats those
+        steps, and its curve must not step back."""
+        self.history = [h for h in self.history if h["timesteps"] <= steps]
+        returns = [h["agent"]["episode_return"] for h in self.history]
+        self.best_return = max(returns) if returns else -math.inf
+        self.wall_offset = _last_time(self.history, "wall_time")
+        self.cpu_offset = _last_time(self.history, "learning_cpu_time")
+
+    def learning_cpu_time(self) -> float:
+        """The run's CPU time of learning now (s): ``cpu_clock``, or this process's since
+        learning started after the last earlier evaluation's."""
+        if self.cpu_clock is not None:
+            return float(self.cpu_clock())
+        return self.cpu_offset + time.process_time() - self.session_cpu_start
 
     def _on_training_start(self) -> None:
         self.last_eval = self.model.num_timesteps
@@ -365,8 +389,8 @@ class BaselineEvalCallback(BaseCallback):
             "timesteps": steps,
             "time": time.time(),
             "wall_time": self.wall_offset + time.monotonic() - self.session_start,
-            # the budget's clock (CpuTimeBudget): CPU s of this process since learning started
-            "learning_cpu_time": self.cpu_offset + time.process_time() - self.session_cpu_start,
+            # the budget's clock (CpuTimeBudget): CPU s of learning over the run's sessions
+            "learning_cpu_time": self.learning_cpu_time(),
             "seeds": self.seeds,
             "agent": _means(agent["summary"]),
             "analytic": _means(baseline["summary"]),

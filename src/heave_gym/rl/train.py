@@ -476,6 +476,7 @@ def build_model(plan: RunPlan) -> BuiltModel:
     notes: list[str] = []
     if resume:
         model = _resumed_model(plan, base_env, env_seed, notes)
+        evaluator.continue_from(model.num_timesteps)
     else:
         model = _new_model(plan, base_env, notes)
     for note in notes:
@@ -597,6 +598,7 @@ def learn(plan: RunPlan, built: BuiltModel, record: RunRecord) -> str:
     )  # counts without stopping
     callbacks.append(budget)
     record.learning_cpu = lambda: budget.spent
+    built.evaluator.cpu_clock = lambda: budget.spent  # one clock for the budget and the curves
     if options.progress_bar:
         callbacks.append(ProgressCallback(plan.timesteps, int(model.num_timesteps)))
     remaining = plan.timesteps - int(model.num_timesteps)
