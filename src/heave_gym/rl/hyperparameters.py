@@ -117,8 +117,56 @@ def load_hyperparameters(
         value = merged.get(key)
         if value is not None and not (isinstance(value, (int, float)) and value >= 1):
             raise UsageError(f"{str(path)!r} ({env_id}): {key} = {value!r}: expected >= 1")
+    if str(algo).lower() in OFF_POLICY:
+        _check_off_policy(merged, f"{str(path)!r} ({env_id})")
     merged["policy"] = merged.get("policy", "MlpPolicy")
     return merged
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_count(value: Any) -> bool:
+    """An integer, or a float that is one (``1e6`` in YAML)."""
+    return _is_int(value) or (isinstance(value, float) and value.is_integer())
+
+
+def _check_off_policy(merged: Mapping[str, Any], where: str) -> None:
+    """The collection keys of an off-policy config, which set its env steps per CPU second
+    (configs/agents/sac.yaml): SB3 accepts a ``gradient_steps: 0`` or a ``batch_size`` above
+    ``buffer_size`` and then learns nothing or fails at its first sample.
+
+    Raises
+    ------
+    UsageError
+        Naming the key, its value and what was expected.
+    """
+    expected = {
+        "train_freq": "a positive integer of vector steps, or [n, 'step' | 'episode']",
+        "gradient_steps": "a positive integer, or -1 (as many as env steps collected)",
+        "learning_starts": "an integer >= 0 of env steps",
+        "batch_size": "a positive integer",
+        "buffer_size": "a positive integer",
+    }
+    checks = {
+        "train_freq": lambda v: (_is_int(v) and v >= 1)
+        or (isinstance(v, (list, tuple)) and len(v) == 2 and _is_int(v[0]) and v[0] >= 1
+            and v[1] in ("step", "episode")),
+        "gradient_steps": lambda v: _is_int(v) and (v >= 1 or v == -1),
+        "learning_starts": lambda v: _is_count(v) and v >= 0,
+        "batch_size": lambda v: _is_int(v) and v >= 1,
+        "buffer_size": lambda v: _is_count(v) and v >= 1,
+    }  # fmt: skip
+    for key, ok in checks.items():
+        if key in merged and not ok(merged[key]):
+            raise UsageError(f"{where}: {key} = {merged[key]!r}: expected {expected[key]}")
+    batch, buffer = merged.get("batch_size"), merged.get("buffer_size")
+    if batch is not None and buffer is not None and batch > buffer:
+        raise UsageError(
+            f"{where}: batch_size = {batch!r} exceeds buffer_size = {buffer!r}: expected a "
+            "batch no larger than the replay buffer"
+        )
 
 
 def _schedule(key: str, value: Any) -> Any:
