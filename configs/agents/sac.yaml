@@ -8,24 +8,40 @@
 # zoo's pybullet-defaults for continuous control), adapted:
 # - gamma 0.99 instead of 0.98: a horizon of 100 steps (2 s at 50 Hz) spans more than one
 #   payload swing (1.27 s), 50 steps would not.
-# - n_envs 4 (the zoo: 1) with train_freq 2 and gradient_steps 8: every 2 vector steps
-#   (8 transitions) 8 gradient steps, the zoo's one gradient step per transition, with four
-#   episodes collected side by side in one compiled batch.
+# - n_envs 16 (the zoo: 1) with train_freq 1 and gradient_steps 4: every vector step (16
+#   transitions, one compiled batch) 4 gradient steps, one per 4 env steps, the ratio of
+#   issue 31's probe. Until issue 31 the config took n_envs 4, train_freq 2, gradient_steps 8
+#   (one gradient step per transition, the zoo's): nearly all of a run's CPU went into
+#   gradient steps and the 480-s budget bought few env steps (below).
+# - learning_starts 2000 instead of 10 000: the warm-up is uniform random actions (gSDE is not
+#   used in it), 125 vector steps of 16 rows.
 # - net_arch [64, 64] instead of the zoo's [400, 300]: a gradient step of the small nets is
-#   several times cheaper on one core, so within the wall-time budget SAC collects and learns
-#   from more steps (85 k vs 47 k in 8 min), and it learned more (below).
+#   several times cheaper on one core (issue 15: 85 k vs 47 k steps in 8 min with [256, 256],
+#   and it learned more).
 # - n_timesteps 4e6, the same for every algorithm: the protocol's env-step cap
-#   (docs/protocol.md §2); the binding budget is 480 s of one core (--time-limit 480).
-# Measured (issue 15, before the reward change of tests/test_reward.py, so returns on the
-# old scale): scenario A, 8 min of training on one core each (two trainings side by side,
-# torch/OMP/numba at one thread), evaluated deterministically on seeds 1000-1004, where the
-# analytic baseline returns 894 and the zero action 615:
-#   this config (64-64, n_envs 4, train_freq 2, gradient_steps 8, gSDE): 85 k steps, 963;
-#   the same with net_arch [256, 256]: 47 k steps, 939.
-# Not tuned on this env.
+#   (docs/protocol.md §2); the binding budget is 480 s of one core's CPU (--cpu-budget 480).
+# Measured (issue 31, the reward of docs/protocol.md §3; scenario A, seed 0, --cpu-budget 480
+# --threads 1, torch/OMP/numba at one thread, the two runs one after the other on a 2-core
+# machine that other jobs kept at a load of 5-12; evaluated deterministically every 10 000 /
+# 20 000 env steps on seeds 500-504, where the analytic baseline returns 23 306 with a
+# residual swing of 0.173°):
+#   n_envs 4, train_freq 2, gradient_steps 8, learning_starts 10 000 (before): 137 140 env
+#     steps in 480 CPU s (286 per CPU s); return / residual swing at the last evaluation
+#     22 915 / 0.25°, best 22 915 / 0.176°; median over the evaluations of 240-480 CPU s
+#     22 756 / 0.25°.
+#   this config: 457 424 env steps in 480 CPU s (953 per CPU s, 3.3x); last 18 857 / 2.4°,
+#     best 22 454 / 0.211°; median over 240-480 CPU s 21 029 / 0.96°. Ahead up to 160 CPU s
+#     (median return 17 446 against 6 889), behind and less steady after (dips to 2 980 at
+#     320 k steps): equal or better learning curves are NOT shown on this seed.
+#   benchmarks/sac_throughput.py (steady state past learning_starts, the two alternated in
+#   one process, 2 rounds of 20 CPU s, load 2.6-5): 288 and 1073 env steps per CPU s, 3.7x.
+#   Resumed to --cpu-budget 540, this config's run continued from 457 424 steps and 481 CPU s
+#   to 523 776 and 541 (its best residual swing, 0.166° at 497 k steps, below analytic's).
+# Not tuned further on this env (one seed per config; three seeds, or a lower learning rate
+# or a larger batch for the steadier late curve, are the next measurements).
 default:
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 16
   n_timesteps: 4000000
   learning_rate: 7.3e-4
   buffer_size: 300000
@@ -33,9 +49,9 @@ default:
   ent_coef: auto
   gamma: 0.99
   tau: 0.02
-  train_freq: 2
-  gradient_steps: 8
-  learning_starts: 10000
+  train_freq: 1
+  gradient_steps: 4
+  learning_starts: 2000
   use_sde: true
   policy_kwargs:
     log_std_init: -3.0

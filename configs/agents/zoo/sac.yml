@@ -10,17 +10,17 @@ HeaveCrane-ScenarioA-v0:
   buffer_size: 300000
   ent_coef: auto
   gamma: 0.99
-  gradient_steps: 8
+  gradient_steps: 4
   learning_rate: 0.00073
-  learning_starts: 10000
-  n_envs: 4
+  learning_starts: 2000
+  n_envs: 16
   n_timesteps: 4000000
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
   tau: 0.02
-  train_freq: 2
+  train_freq: 1
   use_sde: true
 
 HeaveCrane-ScenarioB-v0:
@@ -28,17 +28,17 @@ HeaveCrane-ScenarioB-v0:
   buffer_size: 300000
   ent_coef: auto
   gamma: 0.99
-  gradient_steps: 8
+  gradient_steps: 4
   learning_rate: 0.00073
-  learning_starts: 10000
-  n_envs: 4
+  learning_starts: 2000
+  n_envs: 16
   n_timesteps: 4000000
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
   tau: 0.02
-  train_freq: 2
+  train_freq: 1
   use_sde: true
 
 HeaveCrane-ScenarioC-v0:
@@ -46,17 +46,17 @@ HeaveCrane-ScenarioC-v0:
   buffer_size: 300000
   ent_coef: auto
   gamma: 0.99
-  gradient_steps: 8
+  gradient_steps: 4
   learning_rate: 0.00073
-  learning_starts: 10000
-  n_envs: 4
+  learning_starts: 2000
+  n_envs: 16
   n_timesteps: 4000000
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
   tau: 0.02
-  train_freq: 2
+  train_freq: 1
   use_sde: true
 
 HeaveCrane-SeaState-v0:
@@ -64,17 +64,17 @@ HeaveCrane-SeaState-v0:
   buffer_size: 300000
   ent_coef: auto
   gamma: 0.99
-  gradient_steps: 8
+  gradient_steps: 4
   learning_rate: 0.00073
-  learning_starts: 10000
-  n_envs: 4
+  learning_starts: 2000
+  n_envs: 16
   n_timesteps: 4000000
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
   tau: 0.02
-  train_freq: 2
+  train_freq: 1
   use_sde: true
 
 HeaveCrane-Vessel-v0:
@@ -82,15 +82,15 @@ HeaveCrane-Vessel-v0:
   buffer_size: 300000
   ent_coef: auto
   gamma: 0.99
-  gradient_steps: 8
+  gradient_steps: 4
   learning_rate: 0.00073
-  learning_starts: 10000
-  n_envs: 4
+  learning_starts: 2000
+  n_envs: 16
   n_timesteps: 4000000
   policy: MlpPolicy
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
   tau: 0.02
-  train_freq: 2
+  train_freq: 1
   use_sde: true
