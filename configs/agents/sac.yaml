@@ -33,6 +33,9 @@
 #     best 22 454 / 0.211°; median over 240-480 CPU s 21 029 / 0.96°. Ahead up to 160 CPU s
 #     (median return 17 446 against 6 889), behind and less steady after (dips to 2 980 at
 #     320 k steps): equal or better learning curves are NOT shown on this seed.
+#   The final models on the 20 held-out seeds 1000-1019 (heave-gym evaluate): before
+#     22 801 / 0.353°, this config 17 800 / 2.88° (caught in a dip), analytic 23 301 / 0.177°,
+#     lqr-kf 23 390 / 0.081°.
 #   benchmarks/sac_throughput.py (steady state past learning_starts, the two alternated in
 #   one process, 2 rounds of 20 CPU s, load 2.6-5): 288 and 1073 env steps per CPU s, 3.7x.
 #   Resumed to --cpu-budget 540, this config's run continued from 457 424 steps and 481 CPU s
