@@ -1,9 +1,10 @@
-"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|dataset|evolve [...]``.
+"""The ``heave-gym`` command: ``heave-gym benchmark|train|evaluate|dataset|evolve|curves [...]``.
 
 ``benchmark`` is :mod:`heave_gym.benchmark`; ``train`` and ``evaluate`` are
 :mod:`heave_gym.rl.train` and :mod:`heave_gym.rl.evaluate` (they need the ``rl`` extra);
 ``dataset`` is :mod:`heave_gym.rl.datasets` (the ``datasets`` extra); ``evolve`` is
-:mod:`heave_gym.rl.evolution` (CMA-ES, the ``es`` extra).
+:mod:`heave_gym.rl.evolution` (CMA-ES, the ``es`` extra); ``curves`` is
+:mod:`heave_gym.benchmark.curves` (extras ``rl`` and ``plot``).
 """
 
 from __future__ import annotations
@@ -21,9 +22,10 @@ COMMANDS = {
     "evaluate": "heave_gym.rl.evaluate",
     "dataset": "heave_gym.rl.datasets",
     "evolve": "heave_gym.rl.evolution",
+    "curves": "heave_gym.benchmark.curves",
 }
 """Each command and the module whose ``main(argv)`` runs it."""
-EXTRA_OF = {"train": "rl", "evaluate": "rl", "dataset": "datasets", "evolve": "es"}
+EXTRA_OF = {"train": "rl", "evaluate": "rl", "dataset": "datasets", "evolve": "es", "curves": "rl"}
 """The extra a command's module needs beyond the core install."""
 SUMMARIES = {
     "benchmark": "every policy × scenario × seed, rolled out and reported",
@@ -31,6 +33,8 @@ SUMMARIES = {
     "evaluate": "evaluate an agent or a built-in next to the analytic baseline (extra rl)",
     "dataset": "write Minari datasets of analytic and lqr-kf demonstrations (extra datasets)",
     "evolve": "train a structured (linear) policy by CMA-ES on the batched env (extra es)",
+    "curves": "learning curves of training runs against env steps and CPU time, with the "
+    "references (extras rl, plot)",
 }
 """One line per command for ``heave-gym --help``; each command's own ``--help`` lists its
 options with their defaults."""
