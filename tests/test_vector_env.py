@@ -216,10 +216,10 @@ def _driven(monkeypatch: pytest.MonkeyPatch, slow_threads: float) -> tuple[np.nd
     real = _compiled.env_step_blocks
     calls = [0]
 
-    def slowed(arrays: Any) -> int:
+    def slowed(arrays: Any, tier: int) -> int:
         calls[0] += 1
         clock.sleep(slow_threads)
-        return real(arrays)
+        return real(arrays, tier)
 
     monkeypatch.setattr(task_module, "use_threads", lambda n: True)
     monkeypatch.setattr(task_module, "env_step_blocks", slowed)

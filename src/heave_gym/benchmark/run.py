@@ -508,7 +508,10 @@ def _execute(
     if not jobs_args:
         return []
     if executor == "ray" or jobs > 1:
-        _compile_once(jobs_args[0][0])
+        # the kernel compiles per tier (envs._compiled.env_step_entry): one cell of each
+        tiers = {args[0].env_kwargs.get("model"): args[0] for args in reversed(jobs_args)}
+        for cell in tiers.values():
+            _compile_once(cell)
     if executor == "ray":
         try:
             import ray
@@ -530,10 +533,10 @@ def _execute(
 
 def _compile_once(cell: Cell) -> None:
     """Step one env of ``cell`` here, before any worker starts: on a fresh install this
-    compiles the physics kernels once (numba caches them on disk), and every worker then loads
-    them, instead of each worker compiling the same functions at once (issue 29: a cold main
-    job sat minutes at "0 cells" while two workers compiled side by side). Warm, it costs one
-    step."""
+    compiles the physics kernels of its tier once (numba caches them on disk), and every
+    worker then loads them, instead of each worker compiling the same functions at once
+    (issue 29: a cold main job sat minutes at "0 cells" while two workers compiled side by
+    side). Warm, it costs one step."""
     import gymnasium as gym
     import numpy as np
 

@@ -38,7 +38,7 @@ from heave_gym.sim.kernel import (
     D_STOP,
     D_SUPPLY_ENERGY,
     PARALLEL_BLOCKS,
-    advance,
+    advance_tier,
     block_rows,
     joint_rates_exceed,
     scratch_size,
@@ -428,18 +428,19 @@ def new_step_arrays(
 
 @njit(cache=True, inline="always")
 def _step_rows(
-    s: StepArrays, lo: int, hi: int, kernel_work: np.ndarray, post_work: np.ndarray
+    s: StepArrays, lo: int, hi: int, kernel_work: np.ndarray, post_work: np.ndarray, tier: int
 ) -> int:
     """Rows ``lo .. hi − 1`` of one control step once their command is written; returns a
-    ``STEP_*``. As ``CraneBatch.step``: the kernel (``advance`` on ``kernel_work``, its
+    ``STEP_*``. ``tier`` is ``s.tier`` as a compile-time constant (:func:`env_step_entry`).
+    As ``CraneBatch.step``: the kernel (``advance_tier`` on ``kernel_work``, its
     :func:`~heave_gym.sim.kernel.scratch_size` floats) over one control period, the clock, and
     the checks for a non-finite state and joint rates beyond their bounds, which return at once
     and leave the rest of these rows' step undone; then as ``CraneTask.step``: the step
     counters and :func:`post_step` (on ``post_work``, :func:`post_step_work` floats)."""
-    advance(
+    advance_tier(
         s.state[lo:hi], s.servo_state[lo:hi], s.plant[lo:hi], s.nominal, s.gains,
         s.heave_amp[lo:hi], s.heave_omega[lo:hi], s.heave_phase[lo:hi], s.surge_pitch[lo:hi],
-        s.command[lo:hi], s.mode, s.tier, s.time[lo:hi], s.dt, s.n_sub, s.diag[lo:hi],
+        s.command[lo:hi], s.mode, tier, s.time[lo:hi], s.dt, s.n_sub, s.diag[lo:hi],
         s.sense[lo:hi], s.noise_keys[lo:hi], s.drive_noise, kernel_work,
     )  # fmt: skip
     period = s.n_sub * s.dt  # s, as CraneBatch.step advances its clock
@@ -464,8 +465,10 @@ def _step_rows(
 
 
 @njit(cache=True)
-def env_step(s: StepArrays, action: np.ndarray, clip: bool) -> int:
+def env_step(s: StepArrays, action: np.ndarray, clip: bool, tier: int) -> int:
     """One control step of every row of a task, in one compiled call; returns a ``STEP_*``.
+    Called through :func:`env_step_entry`, which makes ``tier`` (``s.tier``) a compile-time
+    constant.
 
     With ``clip`` the agent's ``action`` ((N, dim) or (dim,) for one row, any real dtype) is
     clipped to [−1, 1] into ``s.clipped`` and scaled into the kernel's ``s.command`` as
@@ -480,7 +483,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool) -> int:
         rows = action.ravel().reshape(s.clipped.shape)  # (dim,) for one row; any layout
         if not clip_and_scale(rows, s.action_scale, s.clipped, s.was_clipped, s.command):
             return STEP_BAD_ACTION
-    status = _step_rows(s, 0, s.clipped.shape[0], s.kernel_work, s.post_work[0])
+    status = _step_rows(s, 0, s.clipped.shape[0], s.kernel_work, s.post_work[0], tier)
     if status != STEP_OK:
         return status
     finish_step(s)
@@ -488,7 +491,7 @@ def env_step(s: StepArrays, action: np.ndarray, clip: bool) -> int:
 
 
 @njit(cache=True, parallel=True)
-def env_step_blocks(s: StepArrays) -> int:
+def _env_step_blocks(s: StepArrays, tier: int) -> int:
     """Threaded :func:`env_step` without the clip (the caller writes the command first): the
     rows in :data:`~heave_gym.sim.kernel.PARALLEL_BLOCKS` blocks that the numba threads
     share, each block :func:`_step_rows` on its own kernel scratch and row of ``s.post_work``,
@@ -498,14 +501,14 @@ def env_step_blocks(s: StepArrays) -> int:
     continue either way), and the status is the serial path's: a non-finite state anywhere
     first, then a joint rate beyond its bound. Called from Python by the vector env's
     threaded branch (a cached function cannot call a threaded one: its cache entry crashes
-    when loaded)."""
+    when loaded), through :func:`env_step_blocks`."""
     n = s.clipped.shape[0]
     n_blocks = min(PARALLEL_BLOCKS, n)
     size = scratch_size(s.n_sub, s.heave_amp.shape[1])
     status = np.empty(n_blocks, dtype=np.int64)
     for b in prange(n_blocks):
         lo, hi = block_rows(b, n)
-        status[b] = _step_rows(s, lo, hi, np.empty(size), s.post_work[b])
+        status[b] = _step_rows(s, lo, hi, np.empty(size), s.post_work[b], tier)
     for failure in (STEP_NONFINITE, STEP_OUT_OF_BOUNDS):
         for b in range(n_blocks):
             if status[b] == failure:
@@ -518,9 +521,27 @@ _ACTION_TYPES = {np.dtype(np.float32): types.float32, np.dtype(np.float64): type
 _STEP_ENTRIES: dict[tuple, Any] = {}
 
 
-def env_step_entry(arrays: StepArrays, dtype: np.dtype, ndim: int) -> Any:
-    """:func:`env_step`'s compiled function for ``arrays``' type and a C-contiguous action of
-    ``dtype`` (float32 or float64) and ``ndim`` dimensions, called without numba's dispatch.
+def _compiled_entry(function: Any, signature: tuple) -> Any:
+    """``function``'s compiled entry point for ``signature`` (compiled, or loaded from the
+    cache, at the first request), kept in :data:`_STEP_ENTRIES`."""
+    entry = _STEP_ENTRIES.get(signature)
+    if entry is None:
+        if signature not in function.overloads:
+            function.compile(signature)
+        entry = _STEP_ENTRIES[signature] = function.get_overload(signature)
+    return entry
+
+
+def env_step_entry(arrays: StepArrays, dtype: np.dtype, ndim: int, tier: int) -> Any:
+    """:func:`env_step`'s compiled function for ``arrays``' type, a C-contiguous action of
+    ``dtype`` (float32 or float64) and ``ndim`` dimensions and the kernel tier ``tier``
+    (``arrays.tier``), called without numba's dispatch, as ``entry(arrays, action, clip,
+    tier)``.
+
+    The tier is a literal of the signature, so that the kernel is compiled for that tier alone
+    (numba prunes the other tier's branches before typing them): a fresh install's first
+    process compiles half the kernel (docs/speed.md, "Cold start"). A dispatched call would
+    type it as an integer and compile both.
 
     The dispatcher works out the type of every argument at each call, and a StructRef has no
     fast type fingerprint: that costs ≈ 0.7 µs of a ≈ 20 µs single-env step. The function
@@ -533,13 +554,17 @@ def env_step_entry(arrays: StepArrays, dtype: np.dtype, ndim: int) -> Any:
         arrays._numba_type_,
         types.Array(_ACTION_TYPES[np.dtype(dtype)], ndim, "C"),
         types.boolean,
+        types.literal(int(tier)),
     )
-    entry = _STEP_ENTRIES.get(signature)
-    if entry is None:
-        if signature not in env_step.overloads:
-            env_step.compile(signature)
-        entry = _STEP_ENTRIES[signature] = env_step.get_overload(signature)
-    return entry
+    return _compiled_entry(env_step, signature)
+
+
+def env_step_blocks(arrays: StepArrays, tier: int) -> int:
+    """:func:`_env_step_blocks` of ``arrays`` compiled for the kernel tier ``tier``
+    (``arrays.tier``) alone, as :func:`env_step_entry` compiles the serial step; returns a
+    ``STEP_*``."""
+    signature = (arrays._numba_type_, types.literal(int(tier)))
+    return _compiled_entry(_env_step_blocks, signature)(arrays, tier)
 
 
 @njit(cache=True)
@@ -548,7 +573,11 @@ def finish_step(s: StepArrays) -> None:
     :func:`step_outcome` into ``s.reward`` … ``s.truncated``, each row's supply energy (J)
     into ``s.supply_energy`` and the rows of info values (:func:`info_rows`)."""
     n = s.clipped.shape[0]
-    s.previous_action[:] = s.clipped
+    # element by element: an array assignment compiles the formatting of its shape-mismatch
+    # error, seconds of a fresh install's first step
+    for i in range(n):
+        for c in range(s.clipped.shape[1]):
+            s.previous_action[i, c] = s.clipped[i, c]
     step_outcome(
         s.truth, s.terms, s.costs, s.steps, s.max_angle, s.max_error, s.max_steps, s.reward,
         s.cost, s.terminated, s.truncated,

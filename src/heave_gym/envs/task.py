@@ -22,7 +22,6 @@ from heave_gym.envs._compiled import (
     STEP_OK,
     StepArrays,
     clip_and_scale,
-    env_step,
     env_step_blocks,
     env_step_entry,
     info_rows,
@@ -288,7 +287,8 @@ class CraneTask:
         )
         self._step_arrays: StepArrays | None = None  # built at the first step after a reset
         self.drivers = DriverChoice()  # threaded or serial, where both may run
-        self._step_entries: dict[np.dtype, Any] = {}  # env_step_entry per action dtype
+        # env_step_entry per action dtype and dimensions
+        self._step_entries: dict[tuple[np.dtype, int], Any] = {}
         # row 0's observation and info values, for single_step (views, so rebuilt with
         # the step arrays: a copy of the task must view its own arrays)
         self._first_row: tuple[np.ndarray, np.ndarray] | None = None
@@ -452,25 +452,24 @@ class CraneTask:
         choosing = use_threads(self.n)
         threaded = choosing and self.drivers.threaded
         start = time.perf_counter() if choosing else 0.0  # a single env's step is never timed
+        tier = self.batch.tier
         if threaded:  # the threaded step, which a compiled call cannot run
             self._write_command(action)
-            status = env_step_blocks(arrays)
+            status = env_step_blocks(arrays, tier)
         else:
             status = STEP_BAD_ACTION
             if self.residual_law is None and type(action) is np.ndarray:
                 if action.shape == self._action_shape and action.flags.c_contiguous:
                     # the usual action: env_step's compiled function without the dispatch
-                    entry = self._step_entries.get(action.dtype)
-                    if entry is None and action.dtype in _FLOAT_DTYPES:
-                        entry = env_step_entry(arrays, action.dtype, action.ndim)
-                        self._step_entries[action.dtype] = entry
+                    entry = self._step_entry(action)
                     if entry is not None:
-                        status = entry(arrays, action, True)
+                        status = entry(arrays, action, True, tier)
                 elif action.dtype in _FLOAT_DTYPES and action.shape in self._action_shapes:
-                    status = env_step(arrays, action, True)
+                    action = np.ascontiguousarray(action)  # what the entries take
+                    status = self._step_entry(action)(arrays, action, True, tier)
             if status == STEP_BAD_ACTION:  # the residual mode, or an action to check
                 self._write_command(action)
-                status = env_step(arrays, self._clipped, False)
+                status = self._step_entry(self._clipped)(arrays, self._clipped, False, tier)
         if choosing and timed:
             self.drivers.record(threaded, time.perf_counter() - start)
         if status != STEP_OK:
@@ -479,6 +478,18 @@ class CraneTask:
                 f"{error}; agent action {self._clipped.tolist()} "
                 f"(action_mode={self.action_mode!r}). The episode cannot continue: call reset()."
             ) from error
+
+    def _step_entry(self, action: np.ndarray) -> Any:
+        """:func:`~heave_gym.envs._compiled.env_step_entry` for the step arrays, this batch's
+        tier and a C-contiguous ``action`` of its dtype and dimensions (None for a dtype other
+        than float32 and float64), kept per dtype and dimensions."""
+        key = (action.dtype, action.ndim)
+        entry = self._step_entries.get(key)
+        if entry is None and action.dtype in _FLOAT_DTYPES:
+            assert self._step_arrays is not None
+            entry = env_step_entry(self._step_arrays, action.dtype, action.ndim, self.batch.tier)
+            self._step_entries[key] = entry
+        return entry
 
     def _require_started(self) -> None:
         """Raise gymnasium's ResetNeeded, naming the rows, unless every row has an episode."""

@@ -36,7 +36,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core.errors import TypingError
+from numba.extending import overload
 
 from heave_gym.control.servo import G_PF, resolve_redundancy_trig, servo_opening
 from heave_gym.model._jit import FASTMATH, IEEE_DIVISION, NO_REFCOUNT, flush_tiny
@@ -272,7 +274,6 @@ def _hydraulic_rates(
     acc: np.ndarray,
     split_bristles: bool,
     relax: np.ndarray,
-    first_stage: bool,
     trig: np.ndarray,
     split_c: float,
 ) -> float:
@@ -287,8 +288,10 @@ def _hydraulic_rates(
     With ``split_bristles`` (LuGre only) the bristle columns receive the piston velocities
     instead of ż: the kernel's RK4 then integrates the piston displacement, from which
     :func:`~heave_gym.model.hydraulics.bristle_update` advances z exactly (docs/model.md §6).
-    The ``first_stage`` stores the bristles' relaxation rates at the sub-step's start in
-    ``relax`` (1/s), which the exact update uses over the whole sub-step.
+    The bristles' relaxation rates at this state go into ``relax`` (1/s): the kernel keeps
+    those of the sub-step's first stage, which the exact update uses over the whole sub-step,
+    and passes a scratch for the other stages (no flag argument: numba compiled a literal
+    True and a literal False apart, docs/speed.md "Cold start").
     """
     g_eff = p[P_G] + base[BASE_HEAVE_ACC]
     fx, fy = base_field(g_eff, base[BASE_SURGE_ACC], base[BASE_PITCH])
@@ -334,8 +337,7 @@ def _hydraulic_rates(
         z = x[S_Z + j]
         if split_bristles:
             # ż at the stage's own velocity
-            if first_stage:
-                relax[j] = rate
+            relax[j] = rate
             zd = vel - rate * z
             force = pressure_force(p, j, p_a, p_b) - lugre_force(p, j, vel, z, zd)
             dx[S_Z + j] = vel
@@ -481,7 +483,6 @@ def _kinematic_rates(
     return power
 
 
-@njit(cache=True, fastmath=FASTMATH)
 def rates(
     p: np.ndarray,
     x: np.ndarray,
@@ -500,16 +501,20 @@ def rates(
     ``surge_acc`` ẍ_O (m/s²), ``pitch`` θ (rad), ``pitch_rate`` θ̇ (rad/s) and ``pitch_acc``
     θ̈ (rad/s², docs/model.md §4.4). ``split_c`` (N s/m) leaves that part of the telescope's
     linear seal damping out (:func:`split_seal_damping`: the rates the kernel's RK4 sees).
-    Allocates scratch space: for tests and reference solvers, not for the hot loop. The valve
-    memories' rates are zero (they change between sub-steps, :func:`_apply_valve_memory`)."""
+    Allocates scratch space: for tests, reference solvers and the stiffness screen, not for
+    the hot loop. The valve memories' rates are zero (they change between sub-steps,
+    :func:`_apply_valve_memory`).
+
+    Called from Python, it calls the kernel's compiled rate function of ``tier`` alone, with
+    the kernel's argument types: a fresh install compiles that function once for both (the
+    screen at ``gym.make``, then the first step) and never the other tier's."""
     base = np.empty(N_BASE)
     base[BASE_SURGE_ACC] = surge_acc
     base[BASE_HEAVE_ACC] = zdd
     base[BASE_PITCH] = pitch
     base[BASE_PITCH_RATE] = pitch_rate
     base[BASE_PITCH_ACC] = pitch_acc
-    for c in range(S_VPLAY, S_MEMORY_END):
-        dx[c] = 0.0
+    dx[S_VPLAY:S_MEMORY_END] = 0.0
     trig = np.empty(N_TRIG)
     _angles(x, trig)
     if tier == TIER_HYDRAULIC:
@@ -517,11 +522,11 @@ def rates(
         rhs = np.zeros(4)
         acc = np.zeros(4)
         relax = np.zeros(3)  # unused: the plain ODE, ż from the LuGre law itself
-        return _hydraulic_rates(
-            p, x, cmd, base, dx, M, rhs, acc, False, relax, False, trig, split_c
+        return float(
+            _hydraulic_rates(p, x, cmd, base, dx, M, rhs, acc, False, relax, trig, float(split_c))
         )
     aux = np.zeros(6)
-    return _kinematic_rates(p, x, cmd, base, dx, aux, math.nan, trig)
+    return float(_kinematic_rates(p, x, cmd, base, dx, aux, math.nan, trig))
 
 
 @njit(cache=True)
@@ -890,13 +895,234 @@ def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
 def scratch_size(n_sub: int, n_components: int) -> int:
     """Floats of one rig's scratch space for :func:`_advance_row` over ``n_sub`` sub-steps,
     for a base motion of ``n_components`` frequencies."""
-    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 12 + 6 + (2 * n_sub + 4) * N_BASE + 9 + 12
+    base = 6 * N_STATE + 16 + 4 + 4 + 6 + 6 + 3 + 3 + 12 + 6 + (2 * n_sub + 4) * N_BASE + 12 + 12
     base += 4 + 4  # the split damping's unit vector and column of M⁻¹
     return base + 2 * N_TRIG + base_motion_work(2 * n_sub + 1, n_components)
 
 
-# IEEE_DIVISION: the divisions of the inlined _hydraulic_rates keep their IEEE semantics
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
+def _row_kernel(tier: int):  # type: ignore[no-untyped-def]
+    """:func:`_advance_row` compiled for the one tier ``tier`` (``TIER_*``).
+
+    ``tier`` is a constant of the compiled function (a closure variable, which numba's cache
+    keys on): numba drops the other tier's branches before typing them, so a fresh install's
+    first process compiles only the tier it steps (docs/speed.md, "Cold start")."""
+
+    # IEEE_DIVISION: the divisions keep their IEEE semantics (model/_jit.py)
+    @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
+    def _advance_row(
+        x: np.ndarray,
+        servo_state: np.ndarray,
+        p: np.ndarray,
+        nominal: np.ndarray,
+        gains: np.ndarray,
+        heave_amp: np.ndarray,
+        heave_omega: np.ndarray,
+        heave_phase: np.ndarray,
+        surge_pitch: np.ndarray,
+        command: np.ndarray,
+        mode: int,
+        t0: float,
+        dt: float,
+        n_sub: int,
+        diag: np.ndarray,
+        sense: np.ndarray,
+        key: np.uint64,
+        noise_on: bool,
+        scratch: np.ndarray,
+    ) -> None:
+        """Advance one rig by ``n_sub`` RK4 sub-steps (see :func:`advance`), with ``scratch``
+        (:func:`scratch_size` floats, contents irrelevant) for its work arrays: the caller
+        allocates once, and this function, which allocates nothing, skips reference counting."""
+        k1 = scratch[0:N_STATE]
+        k2 = scratch[N_STATE : 2 * N_STATE]
+        k3 = scratch[2 * N_STATE : 3 * N_STATE]
+        k4 = scratch[3 * N_STATE : 4 * N_STATE]
+        xs = scratch[4 * N_STATE : 5 * N_STATE]
+        backup = scratch[5 * N_STATE : 6 * N_STATE]
+        at = 6 * N_STATE
+        M = scratch[at : at + 16].reshape((4, 4))
+        rhs = scratch[at + 16 : at + 20]
+        acc = scratch[at + 20 : at + 24]
+        aux = scratch[at + 24 : at + 30]
+        pinv = scratch[at + 30 : at + 36].reshape((3, 2))
+        qd_ref = scratch[at + 36 : at + 39]
+        cmd = scratch[at + 39 : at + 42]
+        meas = scratch[at + 42 : at + 54]
+        meas_trig = scratch[at + 54 : at + 60]  # the measured q1, q2, each with its sin and cos
+        at += 60
+        n_motion = 2 * n_sub + 1
+        # the base motion every half sub-step
+        motion = scratch[at : at + n_motion * N_BASE].reshape((n_motion, N_BASE))
+        at += n_motion * N_BASE
+        # the sub-step's start, middle and end rows, copied out of ``motion``
+        z0 = scratch[at : at + N_BASE]
+        zm = scratch[at + N_BASE : at + 2 * N_BASE]
+        z1 = scratch[at + 2 * N_BASE : at + 3 * N_BASE]
+        at += 3 * N_BASE
+        relax = scratch[at : at + 3]  # bristle relaxation rates of the sub-step (1/s)
+        decay_half = scratch[at + 3 : at + 6]  # their e^{−a h/2}
+        decay_full = scratch[at + 6 : at + 9]  # and e^{−a h}
+        stage_relax = scratch[at + 9 : at + 12]  # the later stages' rates, not used
+        at += 12
+        spool_mid = scratch[at : at + 6]  # the spools' exact u then u̇ at the sub-step's middle
+        spool_end = scratch[at + 6 : at + 12]  # and at its end
+        at += 12
+        trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
+        trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
+        at += 2 * N_TRIG
+        unit = scratch[at : at + 4]  # e_3, then M⁻¹ e_3: the split damping's
+        column = scratch[at + 4 : at + 8]
+        at += 8
+        motion_work = scratch[at : at + base_motion_work(n_motion, heave_amp.shape[0])]
+        at += base_motion_work(n_motion, heave_amp.shape[0])
+        if at != scratch.shape[0]:  # the layout above and scratch_size must agree
+            raise ValueError("_advance_row: scratch must hold scratch_size(n_sub, K) floats")
+        filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
+        latencies = drive_latencies(p, dt)
+        first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
+        half = 0.5 * dt
+        lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
+        split_c = split_seal_damping(p, dt) if tier == TIER_HYDRAULIC else 0.0
+        # the spools' law is linear with the command held over a sub-step: their exact transitions
+        # over h/2 and h (docs/model.md §6) replace RK4, on which the 40 Hz spools would bind the
+        # kinematic tier's rate
+        mid = spool_transition(p[P_WV], p[P_ZV], half)
+        end = spool_transition(p[P_WV], p[P_ZV], dt)
+        for c in range(diag.shape[0]):
+            diag[c] = 0.0
+        meas_trig[0] = meas_trig[3] = math.nan
+        _base_motion(
+            heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion, motion_work
+        )
+        n_contact = 0
+        n_relief = 0
+        n_saturated = 0
+        energy = 0.0
+        end_power = math.nan  # kinematic tier: supply power at the end of the last sub-step
+        for sub in range(n_sub):
+            for c in range(N_STATE):
+                backup[c] = x[c]
+            if _substep_command(
+                p, nominal, gains, x, command, mode, servo_state, dt, pinv, qd_ref, cmd, sense,
+                meas, filter_gain, key, first_step + sub, noise_on, meas_trig, latencies,
+            ):  # fmt: skip
+                n_saturated += 1
+            _apply_valve_memory(p, x, cmd)
+            _spool_solution(x, cmd, mid, spool_mid)
+            _spool_solution(x, cmd, end, spool_end)
+            for c in range(N_BASE):  # the base motion at the sub-step's start, middle and end
+                z0[c] = motion[2 * sub, c]
+                zm[c] = motion[2 * sub + 1, c]
+                z1[c] = motion[2 * sub + 2, c]
+            _angles(x, trig0)
+            if split_c > 0.0:
+                # Strang splitting: half the exact damping step, RK4, the other half (the column
+                # of M⁻¹ at the sub-step's start serves both)
+                _split_start(p, x, trig0, M, rhs, unit, column, split_c, half)
+            if tier == TIER_HYDRAULIC:
+                e1 = _hydraulic_rates(p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, trig0, split_c)
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + half * k1[c]
+                _set_spools(xs, spool_mid)
+                if lugre:
+                    # one relaxation rate per sub-step, from its start (set by the first stage)
+                    for j in range(3):
+                        decay_half[j] = math.exp(-relax[j] * half)
+                        decay_full[j] = decay_half[j] * decay_half[j]
+                    _bristle_stage(x, k1, half, relax, decay_half, xs)
+                _stage_angles(x, trig0, xs, trig)
+                e2 = _hydraulic_rates(
+                    p, xs, cmd, zm, k2, M, rhs, acc, lugre, stage_relax, trig, split_c
+                )
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + half * k2[c]
+                _set_spools(xs, spool_mid)
+                if lugre:
+                    _bristle_stage(x, k2, half, relax, decay_half, xs)
+                _stage_angles(x, trig0, xs, trig)
+                e3 = _hydraulic_rates(
+                    p, xs, cmd, zm, k3, M, rhs, acc, lugre, stage_relax, trig, split_c
+                )
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + dt * k3[c]
+                _set_spools(xs, spool_end)
+                if lugre:
+                    _bristle_stage(x, k3, dt, relax, decay_full, xs)
+                _stage_angles(x, trig0, xs, trig)
+                e4 = _hydraulic_rates(
+                    p, xs, cmd, z1, k4, M, rhs, acc, lugre, stage_relax, trig, split_c
+                )
+            else:
+                e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power, trig0)
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + half * k1[c]
+                _set_spools(xs, spool_mid)
+                _stage_angles(x, trig0, xs, trig)
+                e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux, math.nan, trig)
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + half * k2[c]
+                _set_spools(xs, spool_mid)
+                _stage_angles(x, trig0, xs, trig)
+                e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux, math.nan, trig)
+                for c in range(N_INTEGRATED):
+                    xs[c] = x[c] + dt * k3[c]
+                _set_spools(xs, spool_end)
+                _stage_angles(x, trig0, xs, trig)
+                e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux, math.nan, trig)
+            for c in range(N_INTEGRATED):
+                x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+            _set_spools(x, spool_end)
+            if split_c > 0.0:
+                _damping_step(x, column, split_c, half)
+            energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+            if lugre:
+                # the bristle columns integrated the piston displacement Δx: advance z exactly,
+                # relaxing at the sub-step's mean velocity Δx/h (the start's would misplace the
+                # presliding path by 2 % at 1 kHz, tests/test_friction.py)
+                for j in range(3):
+                    z = backup[S_Z + j]
+                    moved = x[S_Z + j] - z
+                    y = bristle_relaxation_rate(p, j, moved / dt) * dt
+                    x[S_Z + j] = bristle_update(z, moved, y, math.exp(-y))
+            if tier == TIER_KINEMATIC:
+                # quasi-static pressures belong to the state at the end of the sub-step; the
+                # targets go where the next sub-step's first stage keeps them (its k1), which
+                # reuses them instead of evaluating the friction's 3 exp again at the same state
+                end_power = _kinematic_actuators(
+                    p, x, z1, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]),
+                    k1[S_PA : S_PA + 3], aux,
+                )  # fmt: skip
+            for c in range(N_INTEGRATED):
+                x[c] = flush_tiny(x[c])
+            contact, relief = _project(p, x, tier, aux)
+            if contact:
+                # a joint clamped to its limit changed the state: evaluate afresh (clipping a
+                # spool to ±1 changes nothing the actuators read: they clip it and take its sign)
+                end_power = math.nan
+            n_contact += contact
+            n_relief += relief
+            finite = True
+            for c in range(N_STATE):
+                if not math.isfinite(x[c]):
+                    finite = False
+            if not finite:
+                for c in range(N_STATE):
+                    x[c] = backup[c]
+                diag[D_NONFINITE] = 1.0
+                break
+        diag[D_STOP] = n_contact / n_sub
+        diag[D_RELIEF] = n_relief / n_sub
+        diag[D_SATURATION] = n_saturated / n_sub
+        diag[D_SUPPLY_ENERGY] = energy
+
+    return _advance_row
+
+
+_advance_row_hydraulic = _row_kernel(TIER_HYDRAULIC)
+_advance_row_kinematic = _row_kernel(TIER_KINEMATIC)
+
+
+@njit(cache=True, inline="always")
 def _advance_row(
     x: np.ndarray,
     servo_state: np.ndarray,
@@ -919,189 +1145,75 @@ def _advance_row(
     noise_on: bool,
     scratch: np.ndarray,
 ) -> None:
-    """Advance one rig by ``n_sub`` RK4 sub-steps (see :func:`advance`), with ``scratch``
-    (:func:`scratch_size` floats, contents irrelevant) for its work arrays: the caller
-    allocates once, and this function, which allocates nothing, skips reference counting."""
-    k1 = scratch[0:N_STATE]
-    k2 = scratch[N_STATE : 2 * N_STATE]
-    k3 = scratch[2 * N_STATE : 3 * N_STATE]
-    k4 = scratch[3 * N_STATE : 4 * N_STATE]
-    xs = scratch[4 * N_STATE : 5 * N_STATE]
-    backup = scratch[5 * N_STATE : 6 * N_STATE]
-    at = 6 * N_STATE
-    M = scratch[at : at + 16].reshape((4, 4))
-    rhs = scratch[at + 16 : at + 20]
-    acc = scratch[at + 20 : at + 24]
-    aux = scratch[at + 24 : at + 30]
-    pinv = scratch[at + 30 : at + 36].reshape((3, 2))
-    qd_ref = scratch[at + 36 : at + 39]
-    cmd = scratch[at + 39 : at + 42]
-    meas = scratch[at + 42 : at + 54]
-    meas_trig = scratch[at + 54 : at + 60]  # the measured q1, q2, each with its sin and cos
-    at += 60
-    n_motion = 2 * n_sub + 1
-    # the base motion every half sub-step
-    motion = scratch[at : at + n_motion * N_BASE].reshape((n_motion, N_BASE))
-    at += n_motion * N_BASE
-    # the sub-step's start, middle and end rows, copied out of ``motion``
-    z0 = scratch[at : at + N_BASE]
-    zm = scratch[at + N_BASE : at + 2 * N_BASE]
-    z1 = scratch[at + 2 * N_BASE : at + 3 * N_BASE]
-    at += 3 * N_BASE
-    relax = scratch[at : at + 3]  # bristle relaxation rates of the sub-step (1/s)
-    decay_half = scratch[at + 3 : at + 6]  # their e^{−a h/2}
-    decay_full = scratch[at + 6 : at + 9]  # and e^{−a h}
-    at += 9
-    spool_mid = scratch[at : at + 6]  # the spools' exact u then u̇ at the sub-step's middle
-    spool_end = scratch[at + 6 : at + 12]  # and at its end
-    at += 12
-    trig0 = scratch[at : at + N_TRIG]  # the angles' sin and cos at the sub-step's start
-    trig = scratch[at + N_TRIG : at + 2 * N_TRIG]  # and at an RK4 stage
-    at += 2 * N_TRIG
-    unit = scratch[at : at + 4]  # e_3, then M⁻¹ e_3: the split damping's
-    column = scratch[at + 4 : at + 8]
-    at += 8
-    motion_work = scratch[at : at + base_motion_work(n_motion, heave_amp.shape[0])]
-    at += base_motion_work(n_motion, heave_amp.shape[0])
-    if at != scratch.shape[0]:  # the layout above and scratch_size must agree
-        raise ValueError("_advance_row: scratch must hold scratch_size(n_sub, K) floats")
-    filter_gain = velocity_filter_gain(p[P_VEL_CUTOFF], dt)
-    latencies = drive_latencies(p, dt)
-    first_step = np.int64(t0 / dt + 0.5)  # the physics-step index: the noise counter
-    half = 0.5 * dt
-    lugre = tier == TIER_HYDRAULIC and p[P_FRIC_MODEL] == FRICTION_LUGRE
-    split_c = split_seal_damping(p, dt) if tier == TIER_HYDRAULIC else 0.0
-    # the spools' law is linear with the command held over a sub-step: their exact transitions
-    # over h/2 and h (docs/model.md §6) replace RK4, on which the 40 Hz spools would bind the
-    # kinematic tier's rate
-    mid = spool_transition(p[P_WV], p[P_ZV], half)
-    end = spool_transition(p[P_WV], p[P_ZV], dt)
-    for c in range(diag.shape[0]):
-        diag[c] = 0.0
-    meas_trig[0] = meas_trig[3] = math.nan
-    _base_motion(heave_amp, heave_omega, heave_phase, surge_pitch, t0, half, motion, motion_work)
-    n_contact = 0
-    n_relief = 0
-    n_saturated = 0
-    energy = 0.0
-    end_power = math.nan  # kinematic tier: supply power at the end of the last sub-step
-    for sub in range(n_sub):
-        for c in range(N_STATE):
-            backup[c] = x[c]
-        if _substep_command(
-            p, nominal, gains, x, command, mode, servo_state, dt, pinv, qd_ref, cmd, sense,
-            meas, filter_gain, key, first_step + sub, noise_on, meas_trig, latencies,
-        ):  # fmt: skip
-            n_saturated += 1
-        _apply_valve_memory(p, x, cmd)
-        _spool_solution(x, cmd, mid, spool_mid)
-        _spool_solution(x, cmd, end, spool_end)
-        for c in range(N_BASE):  # the base motion at the sub-step's start, middle and end
-            z0[c] = motion[2 * sub, c]
-            zm[c] = motion[2 * sub + 1, c]
-            z1[c] = motion[2 * sub + 2, c]
-        _angles(x, trig0)
-        if split_c > 0.0:
-            # Strang splitting: half the exact damping step, RK4, the other half (the column
-            # of M⁻¹ at the sub-step's start serves both)
-            _split_start(p, x, trig0, M, rhs, unit, column, split_c, half)
-        if tier == TIER_HYDRAULIC:
-            e1 = _hydraulic_rates(
-                p, x, cmd, z0, k1, M, rhs, acc, lugre, relax, True, trig0, split_c
-            )
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + half * k1[c]
-            _set_spools(xs, spool_mid)
-            if lugre:
-                # one relaxation rate per sub-step, from its start (set by the first stage)
-                for j in range(3):
-                    decay_half[j] = math.exp(-relax[j] * half)
-                    decay_full[j] = decay_half[j] * decay_half[j]
-                _bristle_stage(x, k1, half, relax, decay_half, xs)
-            _stage_angles(x, trig0, xs, trig)
-            e2 = _hydraulic_rates(
-                p, xs, cmd, zm, k2, M, rhs, acc, lugre, relax, False, trig, split_c
-            )
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + half * k2[c]
-            _set_spools(xs, spool_mid)
-            if lugre:
-                _bristle_stage(x, k2, half, relax, decay_half, xs)
-            _stage_angles(x, trig0, xs, trig)
-            e3 = _hydraulic_rates(
-                p, xs, cmd, zm, k3, M, rhs, acc, lugre, relax, False, trig, split_c
-            )
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + dt * k3[c]
-            _set_spools(xs, spool_end)
-            if lugre:
-                _bristle_stage(x, k3, dt, relax, decay_full, xs)
-            _stage_angles(x, trig0, xs, trig)
-            e4 = _hydraulic_rates(
-                p, xs, cmd, z1, k4, M, rhs, acc, lugre, relax, False, trig, split_c
-            )
-        else:
-            e1 = _kinematic_rates(p, x, cmd, z0, k1, aux, end_power, trig0)
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + half * k1[c]
-            _set_spools(xs, spool_mid)
-            _stage_angles(x, trig0, xs, trig)
-            e2 = _kinematic_rates(p, xs, cmd, zm, k2, aux, math.nan, trig)
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + half * k2[c]
-            _set_spools(xs, spool_mid)
-            _stage_angles(x, trig0, xs, trig)
-            e3 = _kinematic_rates(p, xs, cmd, zm, k3, aux, math.nan, trig)
-            for c in range(N_INTEGRATED):
-                xs[c] = x[c] + dt * k3[c]
-            _set_spools(xs, spool_end)
-            _stage_angles(x, trig0, xs, trig)
-            e4 = _kinematic_rates(p, xs, cmd, z1, k4, aux, math.nan, trig)
-        for c in range(N_INTEGRATED):
-            x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
-        _set_spools(x, spool_end)
-        if split_c > 0.0:
-            _damping_step(x, column, split_c, half)
-        energy += dt / 6.0 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-        if lugre:
-            # the bristle columns integrated the piston displacement Δx: advance z exactly,
-            # relaxing at the sub-step's mean velocity Δx/h (the start's would misplace the
-            # presliding path by 2 % at 1 kHz, tests/test_friction.py)
-            for j in range(3):
-                z = backup[S_Z + j]
-                moved = x[S_Z + j] - z
-                y = bristle_relaxation_rate(p, j, moved / dt) * dt
-                x[S_Z + j] = bristle_update(z, moved, y, math.exp(-y))
-        if tier == TIER_KINEMATIC:
-            # quasi-static pressures belong to the state at the end of the sub-step; the
-            # targets go where the next sub-step's first stage keeps them (its k1), which
-            # reuses them instead of evaluating the friction's 3 exp again at the same state
-            end_power = _kinematic_actuators(
-                p, x, z1, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]),
-                k1[S_PA : S_PA + 3], aux,
+    """Advance one rig by ``n_sub`` RK4 sub-steps of the tier ``tier``, known only when it
+    runs (:func:`advance`, :func:`advance_parallel`): both tiers' kernels are compiled."""
+    if tier == TIER_HYDRAULIC:
+        _advance_row_hydraulic(
+            x, servo_state, p, nominal, gains, heave_amp, heave_omega, heave_phase, surge_pitch,
+            command, mode, t0, dt, n_sub, diag, sense, key, noise_on, scratch,
+        )  # fmt: skip
+    else:
+        _advance_row_kinematic(
+            x, servo_state, p, nominal, gains, heave_amp, heave_omega, heave_phase, surge_pitch,
+            command, mode, t0, dt, n_sub, diag, sense, key, noise_on, scratch,
+        )  # fmt: skip
+
+
+def advance_tier(
+    state: np.ndarray,
+    servo_state: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    gains: np.ndarray,
+    heave_amp: np.ndarray,
+    heave_omega: np.ndarray,
+    heave_phase: np.ndarray,
+    surge_pitch: np.ndarray,
+    command: np.ndarray,
+    mode: int,
+    tier: int,
+    t0: np.ndarray,
+    dt: float,
+    n_sub: int,
+    diag: np.ndarray,
+    sense: np.ndarray,
+    keys: np.ndarray,
+    noise_on: bool,
+    scratch: np.ndarray,
+) -> None:
+    """:func:`advance` for compiled callers that know the tier when they are compiled: a
+    literal ``tier`` (numba's ``types.IntegerLiteral``, e.g. an argument of a signature given
+    as ``types.literal(TIER_HYDRAULIC)``) calls that tier's kernel alone, so that only it is
+    compiled (``envs._compiled.env_step_entry``). From Python it is :func:`advance`."""
+    advance(
+        state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
+        surge_pitch, command, mode, tier, t0, dt, n_sub, diag, sense, keys, noise_on, scratch,
+    )  # fmt: skip
+
+
+@overload(advance_tier, jit_options={"fastmath": FASTMATH, **NO_REFCOUNT})
+def _advance_tier_overload(
+    state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
+    surge_pitch, command, mode, tier, t0, dt, n_sub, diag, sense, keys, noise_on, scratch,
+):  # type: ignore[no-untyped-def]  # fmt: skip
+    if not isinstance(tier, types.IntegerLiteral):
+        raise TypingError(f"advance_tier: tier is {tier}, expected a literal TIER_* constant")
+    if tier.literal_value not in (TIER_HYDRAULIC, TIER_KINEMATIC):
+        raise TypingError(f"advance_tier: tier = {tier.literal_value}, expected a TIER_* value")
+    row = _advance_row_hydraulic if tier.literal_value == TIER_HYDRAULIC else _advance_row_kinematic
+
+    def impl(
+        state, servo_state, plant, nominal, gains, heave_amp, heave_omega, heave_phase,
+        surge_pitch, command, mode, tier, t0, dt, n_sub, diag, sense, keys, noise_on, scratch,
+    ):  # type: ignore[no-untyped-def]  # fmt: skip
+        for i in range(state.shape[0]):
+            row(
+                state[i], servo_state[i], plant[i], nominal, gains, heave_amp[i],
+                heave_omega[i], heave_phase[i], surge_pitch[i], command[i], mode, t0[i], dt,
+                n_sub, diag[i], sense[i], keys[i], noise_on, scratch,
             )  # fmt: skip
-        for c in range(N_INTEGRATED):
-            x[c] = flush_tiny(x[c])
-        contact, relief = _project(p, x, tier, aux)
-        if contact:
-            # a joint clamped to its limit changed the state: evaluate afresh (clipping a
-            # spool to ±1 changes nothing the actuators read: they clip it and take its sign)
-            end_power = math.nan
-        n_contact += contact
-        n_relief += relief
-        finite = True
-        for c in range(N_STATE):
-            if not math.isfinite(x[c]):
-                finite = False
-        if not finite:
-            for c in range(N_STATE):
-                x[c] = backup[c]
-            diag[D_NONFINITE] = 1.0
-            break
-    diag[D_STOP] = n_contact / n_sub
-    diag[D_RELIEF] = n_relief / n_sub
-    diag[D_SATURATION] = n_saturated / n_sub
-    diag[D_SUPPLY_ENERGY] = energy
+
+    return impl
 
 
 _ADVANCE_DOC = """Advance every rig by ``n_sub`` RK4 sub-steps of ``dt`` seconds, in place.

@@ -165,9 +165,18 @@ def joint_rate_bounds(p: np.ndarray) -> np.ndarray:
     return np.array(_joint_rate_bounds_cached(np.ascontiguousarray(p, dtype=np.float64).tobytes()))
 
 
+def _writable_params(key: bytes) -> np.ndarray:
+    """The packed parameters held in ``key`` (``ndarray.tobytes``) as a writable array.
+
+    ``np.frombuffer`` gives a read-only array, which numba types apart from the writable ones
+    the kernel sees: each compiled function it reached was compiled a second time for it in a
+    fresh install's first process (docs/speed.md, "Cold start")."""
+    return np.frombuffer(key, dtype=np.float64).copy()
+
+
 @functools.lru_cache(maxsize=1024)
 def _joint_rate_bounds_cached(key: bytes) -> tuple[float, float, float]:
-    p = np.frombuffer(key, dtype=np.float64)
+    p = _writable_params(key)
     bounds = np.empty(3)
     for j in range(3):
         qn = p[cylinder_index(j, C_QN)]
@@ -250,7 +259,7 @@ def _verdict(
 def _screen_cached(
     key: bytes, tier: int, physics_rate: float, initial_joints: tuple[float, ...] | None
 ) -> None:
-    p = np.frombuffer(key, dtype=np.float64)
+    p = _writable_params(key)
     if initial_joints is None:
         states = screen_states(p, tier)
     else:
