@@ -239,7 +239,7 @@ def _rotate(s0: float, c0: float, a0: float, a: float) -> tuple[float, float]:
     return _turn(s0, c0, sin_d, cos_d)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
 def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.ndarray) -> None:
     """:func:`_angles` of an RK4 stage state ``xs`` from those of the sub-step's start ``x``
     (``trig0``) by :func:`_rotate`: six sin/cos calls per stage become a few multiplications,
@@ -708,7 +708,7 @@ def base_motion_work(rows: int, n_components: int) -> int:
     return (5 + rows) * n_components
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always", **NO_REFCOUNT)
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
 def _substep_command(
     p: np.ndarray,
     nominal: np.ndarray,
@@ -855,7 +855,7 @@ def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
     return contact, relief
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
 def _bristle_stage(
     x: np.ndarray, k: np.ndarray, tau: float, relax: np.ndarray, decay: np.ndarray, xs: np.ndarray
 ) -> None:
@@ -868,7 +868,7 @@ def _bristle_stage(
         xs[S_Z + j] = bristle_update(x[S_Z + j], tau * k[S_Z + j], relax[j] * tau, decay[j])
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
 def _spool_solution(
     x: np.ndarray, cmd: np.ndarray, phi: tuple[float, float, float, float], out: np.ndarray
 ) -> None:
@@ -883,7 +883,7 @@ def _spool_solution(
         out[3 + j] = f21 * e + f22 * v
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
 def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
     """Write the spools' positions then rates ``spools`` (6) into the state ``x``."""
     for j in range(3):
