@@ -121,8 +121,12 @@ def test_single_env_fused_step_is_the_checked_step(
             where = f"reset after step {step}"
             assert_identical(fused.reset(), checked_reset(checked), where, ROUNDING)
     assert fused.task.clipped_actions[0] > 0  # the clipping was exercised
-    # the usual actions took env_step's compiled function without the dispatch
-    assert set(fused.task._step_entries) == {np.dtype(np.float32), np.dtype(np.float64)}
+    # the actions took env_step's compiled functions (per dtype and dimensions) without the
+    # dispatch, which would compile the kernel for both tiers
+    assert {dtype for dtype, _ in fused.task._step_entries} == {
+        np.dtype(np.float32),
+        np.dtype(np.float64),
+    }
 
 
 def test_residual_mode_and_checked_actions_take_the_same_path() -> None:
