@@ -15,13 +15,15 @@ can tell), then times in new processes:
 
 It ends with the targets of issue 29 against the measured figures: the snippet cold ≤ 30 s
 and the main job cold ≤ 3 min, on a 2-core machine. Run it alone on the machine: a busy
-second core slows the compile (numba compiles on one thread).
+second core slows the compile (numba compiles on one thread); each figure comes with the CPU
+time of its processes, which the machine's other jobs change much less.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -55,37 +57,51 @@ def fresh_copy(into: Path) -> Path:
     return into / "src"
 
 
-def timed(command: list[str], env: dict[str, str], cwd: Path) -> float:
-    """Wall time (s) of ``command``; raises if it fails."""
-    start = time.perf_counter()
+def _children_cpu() -> float:
+    """CPU time (s, user + system) of this process's finished children and theirs."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(command: list[str], env: dict[str, str], cwd: Path) -> tuple[float, float]:
+    """Wall time and CPU time (s) of ``command`` and its workers; raises if it fails. On a
+    shared machine the wall time grows with the other jobs' load; the CPU time much less."""
+    start, cpu = time.perf_counter(), _children_cpu()
     result = subprocess.run(command, env=env, cwd=cwd, capture_output=True, text=True)
     elapsed = time.perf_counter() - start
     if result.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({result.returncode}):\n{result.stderr}")
-    return elapsed
+    return elapsed, _children_cpu() - cpu
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", choices=("use", "main", "all"), default="all")
     args = parser.parse_args(argv)
-    figures: dict[str, tuple[float, float]] = {}
+    figures: dict[str, tuple[float, float]] = {}  # wall times (s), cold and warm
     with tempfile.TemporaryDirectory(prefix="heave_gym_cold_") as scratch:
         root = Path(scratch)
         env = {**os.environ, "PYTHONPATH": str(fresh_copy(root))}
         env.pop("NUMBA_CACHE_DIR", None)  # the caches go beside the fresh copy's sources
         if args.part in ("use", "all"):
             snippet = [sys.executable, "-c", USE_SNIPPET]
-            cold = timed(snippet, env, root)
-            warm = timed(snippet, env, root)
+            cold, cold_cpu = timed(snippet, env, root)
+            warm, warm_cpu = timed(snippet, env, root)
             figures["use"] = (cold, warm)
-            print(f"README 'Use' snippet: cold {cold:.1f} s, warm {warm:.1f} s", flush=True)
+            print(
+                f"README 'Use' snippet: cold {cold:.1f} s (CPU {cold_cpu:.1f} s), "
+                f"warm {warm:.1f} s (CPU {warm_cpu:.1f} s)",
+                flush=True,
+            )
         if args.part in ("main", "all"):
             job = [sys.executable, "-m", "heave_gym.cli", "benchmark", "--jobs", "2"]
-            cold = timed([*job, "--out", str(root / "cold")], env, root)
-            warm = timed([*job, "--out", str(root / "warm")], env, root)
+            cold, cold_cpu = timed([*job, "--out", str(root / "cold")], env, root)
+            warm, warm_cpu = timed([*job, "--out", str(root / "warm")], env, root)
             figures["main"] = (cold, warm)
-            print(f"main job (heave-gym benchmark): cold {cold:.1f} s, warm {warm:.1f} s")
+            print(
+                f"main job (heave-gym benchmark): cold {cold:.1f} s (CPU {cold_cpu:.1f} s), "
+                f"warm {warm:.1f} s (CPU {warm_cpu:.1f} s)"
+            )
     print("\ntarget | cold (s) | bound (s) | met")
     for part, (cold, _) in figures.items():
         bound = TARGETS[part]

@@ -239,7 +239,7 @@ def _rotate(s0: float, c0: float, a0: float, a: float) -> tuple[float, float]:
     return _turn(s0, c0, sin_d, cos_d)
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _row_kernel
 def _stage_angles(x: np.ndarray, trig0: np.ndarray, xs: np.ndarray, trig: np.ndarray) -> None:
     """:func:`_angles` of an RK4 stage state ``xs`` from those of the sub-step's start ``x``
     (``trig0``) by :func:`_rotate`: six sin/cos calls per stage become a few multiplications,
@@ -260,8 +260,8 @@ def _hinge_damping(p: np.ndarray, x: np.ndarray) -> float:
 # Not inlined into _advance_row by numba (inline="always" copies its IR into each of RK4's four
 # stages): a call passes each array as seven words and spills the caller's registers, a few %
 # of a control step, but the inlined copies made the first compile of a fresh install take
-# about four times as long (docs/speed.md, "Cold start"). The small per-sub-step helpers stay
-# inlined.
+# about four times as long (docs/speed.md, "Cold start"). The larger per-sub-step pieces are
+# called too (see _row_kernel).
 @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
 def _hydraulic_rates(
     p: np.ndarray,
@@ -708,7 +708,7 @@ def base_motion_work(rows: int, n_components: int) -> int:
     return (5 + rows) * n_components
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _row_kernel
 def _substep_command(
     p: np.ndarray,
     nominal: np.ndarray,
@@ -855,7 +855,7 @@ def _project(p: np.ndarray, x: np.ndarray, tier: int, aux: np.ndarray) -> tuple:
     return contact, relief
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _row_kernel
 def _bristle_stage(
     x: np.ndarray, k: np.ndarray, tau: float, relax: np.ndarray, decay: np.ndarray, xs: np.ndarray
 ) -> None:
@@ -868,7 +868,7 @@ def _bristle_stage(
         xs[S_Z + j] = bristle_update(x[S_Z + j], tau * k[S_Z + j], relax[j] * tau, decay[j])
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _row_kernel
 def _spool_solution(
     x: np.ndarray, cmd: np.ndarray, phi: tuple[float, float, float, float], out: np.ndarray
 ) -> None:
@@ -883,7 +883,7 @@ def _spool_solution(
         out[3 + j] = f21 * e + f22 * v
 
 
-@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _advance_row
+@njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT)  # called, not inlined: see _row_kernel
 def _set_spools(x: np.ndarray, spools: np.ndarray) -> None:
     """Write the spools' positions then rates ``spools`` (6) into the state ``x``."""
     for j in range(3):
@@ -905,7 +905,12 @@ def _row_kernel(tier: int):  # type: ignore[no-untyped-def]
 
     ``tier`` is a constant of the compiled function (a closure variable, which numba's cache
     keys on): numba drops the other tier's branches before typing them, so a fresh install's
-    first process compiles only the tier it steps (docs/speed.md, "Cold start")."""
+    first process compiles only the tier it steps (docs/speed.md, "Cold start").
+
+    The per-sub-step command (:func:`_substep_command`), the stage angles, the spools' exact
+    solution and the bristle stage are called, not inlined at numba's IR level: inlined, the one
+    large function's first compile took 15 s of CPU, called 10 s with theirs; LLVM still
+    inlines the small ones where it pays (``kernel_ab.py envs``: no slower step)."""
 
     # IEEE_DIVISION: the divisions keep their IEEE semantics (model/_jit.py)
     @njit(cache=True, fastmath=FASTMATH, **NO_REFCOUNT, **IEEE_DIVISION)
