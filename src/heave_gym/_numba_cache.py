@@ -19,7 +19,7 @@ _PACKAGE = Path(__file__).resolve().parent
 _COMPILED_DIRS = ("model", "control", "sim", "envs")
 _MARKER = "heave_gym_sources.sha256"
 
-COLD_COMPILE_TIME = "about a minute"
+COLD_COMPILE_TIME = "half a minute or more"
 """What a first compile of one env's kernels costs on a 2-core machine, as said to the user
 (measured by ``benchmarks/cold_start.py``; the README quotes its figures)."""
 ANNOUNCE_VARIABLE = "HEAVE_GYM_ANNOUNCE_COMPILE"
