@@ -303,7 +303,12 @@ def test_video_shows_the_baseline_beside_the_contender(run: tuple[Path, dict[str
 
     out, results = run
     config = benchmark.BenchmarkConfig((SCENARIO,), POLICIES, SEEDS)
-    assert contender(results["cells"], SCENARIO, POLICIES) == "analytic-nocomp"  # no agents
+    from heave_gym.benchmark.policies import agent_staleness
+
+    # a current agent is the contender; a stale one never is (then analytic-nocomp)
+    current = agent_staleness("sac_A_s0") is None
+    expected = "sac_A_s0" if current else "analytic-nocomp"
+    assert contender(results["cells"], SCENARIO, POLICIES) == expected
     names = make_videos(config, results["cells"], out, seconds=1.0)
     assert names == [f"video_{SCENARIO}.gif"]
     with Image.open(out / names[0]) as gif:

@@ -74,7 +74,7 @@ def test_the_family_is_shipped_under_the_protocol_names_and_options(tmp_path: Pa
     args = script.command(job, runs=tmp_path)
     assert args[1:4] == ["-m", "heave_gym.cli", "evolve"]
     assert args[args.index("--cpu-budget") + 1] == "480"
-    for flag, value in (("--split", "randomized"), ("--init", "zero"), ("--sigma", "0.002"),
+    for flag, value in (("--split", "randomized"), ("--init", "zero"), ("--sigma", "0.004"),
                         ("--seeds-per-candidate", "4"), ("--seed", "1"),
                         ("--env", ENV_ID)):  # fmt: skip
         assert args[args.index(flag) + 1] == value, flag
@@ -170,7 +170,7 @@ def test_staleness_and_the_report_carry_the_structured_agent(
     stale = agent_staleness(name)
     assert stale is not None and "trained with heave_gym" in stale.reason
     assert stale.command.startswith(f"heave-gym evolve --env {ENV_ID} --split randomized "
-                                    "--init zero --sigma 0.002 --seeds-per-candidate 1 "
+                                    "--init zero --sigma 0.004 --seeds-per-candidate 1 "
                                     "--cpu-budget 3600 --seed 0 --env-kwargs")  # fmt: skip
 
 
