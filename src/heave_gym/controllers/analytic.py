@@ -64,6 +64,7 @@ from pydantic import BaseModel, ValidationError
 
 from heave_gym.control.control_laws import ToolPointColumns, ToolPointLaw
 from heave_gym.control.servo import N_SERVO_STATE, pack_servo, resolve_redundancy, servo_opening
+from heave_gym.controllers._predict import episode_starts, observation_batch
 from heave_gym.envs.task import ACTION_MODES, CraneTask
 from heave_gym.model.hydraulics import cylinder_geometry
 from heave_gym.model.layout import pack_params
@@ -288,27 +289,12 @@ class AnalyticController:
             For an observation of the wrong shape or with non-finite entries, or an
             ``episode_start`` of the wrong length.
         """
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None, :] if single else obs
-        if batch.ndim != 2 or batch.shape[1] != self.obs_dim:
-            raise ValueError(
-                f"observation of shape {obs.shape}: expected ({self.obs_dim},) or "
-                f"(n, {self.obs_dim}) for this env's observation layout"
-            )
-        if not np.all(np.isfinite(batch)):
-            raise ValueError("observation: expected finite values (got NaN or infinity)")
+        batch, single = observation_batch(observation, self.obs_dim)
         if batch.shape[0] != self.n:
             self._allocate(batch.shape[0])
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if starts.shape != (self.n,):
-                raise ValueError(
-                    f"episode_start of shape {np.shape(episode_start)}: expected ({self.n},), "
-                    "one flag per observation row"
-                )
-            if starts.any():
-                self.reset(starts)
+        starts = episode_starts(episode_start, self.n)
+        if starts is not None and starts.any():
+            self.reset(starts)
         action = self.action_from_values(self.layout.decode(batch)).astype(np.float32)
         return (action[0] if single else action), state
 

@@ -43,6 +43,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from heave_gym.controllers._predict import episode_starts, observation_batch
+
 __all__ = [
     "DEFAULT_CUTOFFS_HZ",
     "DEFAULT_SIGNALS",
@@ -328,25 +330,11 @@ class StructuredPolicy:
             For an observation of the wrong shape or with non-finite entries, or an
             ``episode_start`` of the wrong length.
         """
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None, :] if single else obs
-        n_obs = self.structure.obs_dim
-        if batch.ndim != 2 or batch.shape[1] != n_obs:
-            raise ValueError(
-                f"observation of shape {obs.shape}: expected ({n_obs},) or (n, {n_obs})"
-            )
-        if not np.all(np.isfinite(batch)):
-            raise ValueError("observation: expected finite values (got NaN or infinity)")
+        batch, single = observation_batch(observation, self.structure.obs_dim)
         if batch.shape[0] != self._state.n:
             self._state = ControllerState(self.structure, batch.shape[0])
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if starts.shape != (batch.shape[0],):
-                raise ValueError(
-                    f"episode_start of shape {np.shape(episode_start)}: expected "
-                    f"({batch.shape[0]},), one flag per observation row"
-                )
+        starts = episode_starts(episode_start, batch.shape[0])
+        if starts is not None:
             self._state.reset(starts)
         action = self._state.act(batch, self._arrays).astype(np.float32)
         return (action[0] if single else action), state
