@@ -13,8 +13,9 @@ SB3 configs' common env-step cap). Each run trains in ``runs/pretrained/<name>/`
 checkpoint (its ``state.json`` for CMA-ES) when the script is run again. A finished run is
 copied into a temporary folder beside ``src/heave_gym/pretrained/<name>/`` and renamed into
 place in one step (:func:`ship`), with its logs (:func:`shipped_files`): for an SB3 agent
-``model.zip``, ``metadata.json``, ``evaluations.json`` (the periodic evaluation against the
-analytic baseline) and ``progress.csv`` when SB3 wrote one; for a structured policy
+``model.zip`` (the run's best model, :data:`SHIPPED_FROM`), ``metadata.json``,
+``evaluations.json`` (the periodic evaluation against the analytic baseline) and
+``progress.csv`` when SB3 wrote one; for a structured policy
 ``policy.json``, ``metadata.json`` and ``progress.csv`` (its learning curve, one row per
 generation); the package's manifest of the shipped agents' SHA-256 is then rewritten
 (:mod:`heave_gym.evaluation.manifest`; ``--write-manifest`` rewrites it alone).
@@ -29,6 +30,7 @@ this checkout at the same path on storage all nodes share (the runs write into `
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -70,8 +72,13 @@ candidate and generation, CMA-ES's default population, step size 0.004: the meas
 docs/training.md ("Structured policies by CMA-ES") used 0.002 with ``residual_speed_limit``
 0.1 m/s, and the limit is now 0.05 m/s, so 0.004 explores the same tool-point speeds."""
 SHIPPED_FILES = ("model.zip", "metadata.json", "evaluations.json")
-"""A Stable-Baselines3 run's files every shipped SB3 agent holds; ``progress.csv`` is copied
-too when present."""
+"""The files every shipped SB3 agent holds; ``progress.csv`` is copied too when present."""
+SHIPPED_FROM = {"model.zip": "best_model.zip"}
+"""Run file of a shipped file, where the names differ: a shipped SB3 agent's ``model.zip`` is
+its run's best model (the highest mean evaluation return on the training evaluation seeds
+500-504, the untrained policy's at 0 steps included: heave_gym.rl.callbacks), as the zoo
+keeps ``best_model.zip``; the held-out seeds never choose it. The metadata's
+``shipped_model`` says so."""
 STRUCTURED_FILES = ("policy.json", "metadata.json", "progress.csv")
 """A ``heave-gym evolve`` run's files a shipped structured policy holds (not its CMA-ES
 ``state.json``: ≈ 1 MB of covariance that only ``--resume`` needs)."""
@@ -164,7 +171,8 @@ def ship(run: Path, target: Path, files: Sequence[str] = SHIPPED_FILES) -> None:
     """
     if target.exists():
         raise FileExistsError(f"{target.name}: already shipped; delete it to retrain")
-    absent = [name for name in files if not (run / name).is_file()]
+    sources = {name: SHIPPED_FROM.get(name, name) for name in files}
+    absent = [source for source in sources.values() if not (run / source).is_file()]
     if absent:
         raise FileNotFoundError(f"run {run.name}: missing {absent}; nothing shipped")
     partial = target.parent / f".{target.name}.partial"
@@ -172,11 +180,29 @@ def ship(run: Path, target: Path, files: Sequence[str] = SHIPPED_FILES) -> None:
     partial.mkdir(parents=True)
     try:
         for name in dict.fromkeys((*files, *OPTIONAL_FILES)):
-            if (run / name).is_file():
-                shutil.copy2(run / name, partial / name)
+            source = sources.get(name, name)
+            if (run / source).is_file():
+                shutil.copy2(run / source, partial / name)
+        if any(name != source for name, source in sources.items()):
+            _record_shipped_model(partial / "metadata.json", sources)
         os.replace(partial, target)
     finally:
         shutil.rmtree(partial, ignore_errors=True)
+
+
+def _record_shipped_model(metadata: Path, sources: Mapping[str, str]) -> None:
+    """Add ``shipped_model`` to a shipped agent's ``metadata.json``: which run file its model
+    is and that model's evaluation (the run's ``best_evaluation``)."""
+    data = json.loads(metadata.read_text())
+    best = data.get("best_evaluation") or {}
+    data["shipped_model"] = {
+        "file": sources["model.zip"],
+        "rule": "the highest mean evaluation return on the training evaluation seeds, the "
+                "untrained policy at 0 steps included",
+        "timesteps": best.get("timesteps"),
+        "learning_cpu_time": best.get("learning_cpu_time"),
+    }  # fmt: skip
+    metadata.write_text(json.dumps(data, indent=1))
 
 
 def write_manifest(pretrained: Path = PRETRAINED) -> None:

@@ -167,20 +167,52 @@ def test_cpu_budget_counts_over_sessions(tmp_path: Path, short_scenario: str) ->
         _train("sac", tmp_path / "bad", short_scenario, cpu_budget=-1.0)
 
 
+def test_a_residual_runs_best_model_is_never_worse_than_its_base(
+    tmp_path: Path, short_scenario: str
+) -> None:
+    """The evaluation at 0 steps is the untrained residual agent, which is its base controller
+    exactly (tests/test_residual.py): the best model kept (and shipped) can only beat it."""
+    out = tmp_path / "residual"
+    env_kwargs = {"model": "kinematic", "scenario": short_scenario, "action_mode": "residual"}
+    result = _train("sac", out, short_scenario, timesteps=192, eval_freq=64, eval_seeds=[500, 501],
+                    env_kwargs=env_kwargs, hyperparams={**OFF_POLICY, "actor_burn_in": 0})  # fmt: skip
+    history = json.loads((out / "evaluations.json").read_text())
+    assert [h["timesteps"] for h in history] == [0, 64, 128, 192]
+    assert history[0]["agent"] == history[0]["analytic"]  # the zero residual: the base
+    assert any(h["agent"] != h["analytic"] for h in history[1:])  # and then it learned
+    best = result.metadata["best_evaluation"]
+    assert best["agent"]["episode_return"] == max(h["agent"]["episode_return"] for h in history)
+    assert best["agent"]["episode_return"] >= history[0]["analytic"]["episode_return"]
+    # best_model.zip is the model of that record: evaluated again, the same return
+    from heave_gym.evaluation.rollout import evaluate as evaluate_policy
+
+    model, _ = load_model(out / "best_model.zip")
+    again = [m.episode_return for m in evaluate_policy(model, ENV_ID, env_kwargs, [500, 501])]
+    assert math.isclose(float(np.mean(again)), best["agent"]["episode_return"], rel_tol=1e-9)
+
+
 def test_periodic_evaluation_logs_agent_and_baseline(tmp_path: Path, short_scenario: str) -> None:
     out = tmp_path / "run"
     result = _train("td3", out, short_scenario, timesteps=128, eval_freq=64, checkpoint_freq=64)
     history = json.loads((out / "evaluations.json").read_text())
-    assert [h["timesteps"] for h in history] == [64, 128]
-    assert history[0]["analytic"] == history[1]["analytic"]  # deterministic on fixed seeds
+    # the untrained model first (a candidate of the best model), then every 64 steps
+    assert [h["timesteps"] for h in history] == [0, 64, 128]
+    assert history[0]["analytic"] == history[2]["analytic"]  # deterministic on fixed seeds
     # the learning curve against wall time: seconds since the run started, growing
-    assert 0.0 < history[0]["wall_time"] < history[1]["wall_time"]
-    assert history[1]["wall_time"] <= result.metadata["wall_time"] + 1.0
+    assert 0.0 <= history[0]["wall_time"] < history[1]["wall_time"] < history[2]["wall_time"]
+    assert history[2]["wall_time"] <= result.metadata["wall_time"] + 1.0
     # and against the budget's clock: CPU s of learning, growing, within the run's total
-    assert 0.0 < history[0]["learning_cpu_time"] < history[1]["learning_cpu_time"]
-    assert history[1]["learning_cpu_time"] <= result.metadata["learning_cpu_time"] + 1e-6
+    assert history[0]["learning_cpu_time"] == 0.0
+    assert 0.0 < history[1]["learning_cpu_time"] < history[2]["learning_cpu_time"]
+    assert history[2]["learning_cpu_time"] <= result.metadata["learning_cpu_time"] + 1e-6
     assert (out / "best_model.zip").is_file() and (out / "model.zip").is_file()
     assert result.metadata["final_evaluation"]["timesteps"] == 128
+    # the best model is the evaluation of highest mean return, its record beside it
+    best = max(history, key=lambda h: h["agent"]["episode_return"])
+    record = json.loads((out / "best_model.json").read_text())
+    assert record["timesteps"] == best["timesteps"] == result.metadata["best_evaluation"][
+        "timesteps"]  # fmt: skip
+    assert record["agent"] == best["agent"]
     events = list((out / "tb").rglob("events.out.tfevents.*"))
     assert events, "no TensorBoard event file"
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -432,7 +464,7 @@ def test_sb3_tables_print_above_the_progress_bar(
     screen = [line for line in _screen(terminal.getvalue()) if line]
     tables = [line for line in screen if line.startswith("| ") or set(line) == {"-"}]
     evaluations = [line for line in screen if line.startswith("eval at ")]
-    assert len(tables) >= 8 and len(evaluations) == 2, screen  # SB3's tables were printed
+    assert len(tables) >= 8 and len(evaluations) == 3, screen  # 0, 64 and 128 steps
     bars = [i for i, line in enumerate(screen) if line.startswith("train:")]
     assert bars, screen
     for line in screen:  # the bar's line holds the bar alone, no table or evaluation

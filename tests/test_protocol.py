@@ -78,8 +78,15 @@ def test_command_is_single_threaded_under_the_budget_and_resumes(tmp_path: Path)
 def test_ship_is_whole_or_nothing(tmp_path: Path) -> None:
     run, target = tmp_path / "run", tmp_path / "pretrained" / "sac_A_s0"
     run.mkdir()
-    (run / "model.zip").write_bytes(b"model")
-    (run / "metadata.json").write_text("{}")
+    (run / "model.zip").write_bytes(b"final model")
+    best = {"timesteps": 4, "learning_cpu_time": 1.5}
+    (run / "metadata.json").write_text(json.dumps({"best_evaluation": best}))
+    (run / "evaluations.json").write_text("[]")
+    with pytest.raises(FileNotFoundError, match=r"best_model\.zip"):
+        script.ship(run, target)  # an SB3 agent ships its run's best model
+    assert not target.exists() and not list(target.parent.glob(".*partial"))
+    (run / "best_model.zip").write_bytes(b"best model")
+    (run / "evaluations.json").unlink()
     with pytest.raises(FileNotFoundError, match=r"evaluations\.json"):
         script.ship(run, target)
     assert not target.exists() and not list(target.parent.glob(".*partial"))
@@ -88,6 +95,10 @@ def test_ship_is_whole_or_nothing(tmp_path: Path) -> None:
     script.ship(run, target)
     assert sorted(p.name for p in target.iterdir()) == [
         "evaluations.json", "metadata.json", "model.zip", "progress.csv"]  # fmt: skip
+    assert (target / "model.zip").read_bytes() == b"best model"
+    shipped = json.loads((target / "metadata.json").read_text())["shipped_model"]
+    assert shipped["file"] == "best_model.zip" and shipped["timesteps"] == 4
+    assert json.loads((run / "metadata.json").read_text()) == {"best_evaluation": best}
     assert not list(target.parent.glob(".*partial"))
     with pytest.raises(FileExistsError):
         script.ship(run, target)

@@ -271,6 +271,27 @@ class CpuTimeBudget(BaseCallback):
         return True
 
 
+BEST_MODEL = "best_model.zip"
+"""A training run's best model so far (:class:`BaselineEvalCallback`)."""
+BEST_RECORD = "best_model.json"
+"""The evaluation record of :data:`BEST_MODEL` (its steps, CPU time and mean metrics)."""
+
+
+def _read_best(out: Path, history: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """The evaluation record of ``out``'s best model: its ``best_model.json``; for a run of an
+    older version (no record) the best of ``history``, the one it saved; None when there is
+    no model, or when the record is not the model's (written, then killed before the model:
+    the record is newer), so that the next evaluation replaces both."""
+    model, record = out / BEST_MODEL, out / BEST_RECORD
+    if not model.is_file():
+        return None
+    if not record.is_file():
+        return max(history, key=lambda h: h["agent"]["episode_return"], default=None)
+    if record.stat().st_mtime_ns > model.stat().st_mtime_ns:
+        return None
+    return json.loads(record.read_text())
+
+
 def _last_time(history: Sequence[Mapping[str, Any]], key: str) -> float:
     """The last evaluation's ``key`` (s) in ``history``, or 0 (none, or a log without it)."""
     value = history[-1].get(key) if history else None
@@ -290,7 +311,8 @@ class BaselineEvalCallback(BaseCallback):
     eval_freq
         Env steps between evaluations (0: only when :meth:`evaluate` is called).
     out
-        Run folder: ``evaluations.json`` and ``best_model.zip`` are written there.
+        Run folder: ``evaluations.json``, ``best_model.zip`` and ``best_model.json`` are
+        written there.
     history
         Earlier evaluations (a resumed run's ``evaluations.json``).
     cpu_clock
@@ -298,6 +320,16 @@ class BaselineEvalCallback(BaseCallback):
         evaluation as ``learning_cpu_time``: ``heave-gym train`` passes its budget's clock
         (:attr:`CpuTimeBudget.spent`), so the curve's CPU axis and the budget are one clock.
         None: this process's CPU time since learning started, after the last evaluation's.
+    evaluate_at_start
+        Evaluate the model before its first step when the run starts fresh (no earlier
+        evaluations, 0 steps done): the untrained policy is a candidate of the best model, so a
+        residual agent (which starts as its base controller) or a behaviour-cloned start is
+        kept when no later evaluation beats it, and the learning curve starts at 0 steps.
+
+    The best model is the one with the highest mean evaluation return on ``seeds`` (the
+    reward ranks controllers like the primary metric: docs/protocol.md §3): it is saved as
+    ``best_model.zip`` with its evaluation record in ``best_model.json``, the two written
+    together, so a resumed run keeps the pair even when it repeats the steps after it.
     """
 
     def __init__(
@@ -310,6 +342,7 @@ class BaselineEvalCallback(BaseCallback):
         history: list[dict[str, Any]] | None = None,
         verbose: int = 1,
         cpu_clock: Callable[[], float] | None = None,
+        evaluate_at_start: bool = True,
     ) -> None:
         super().__init__(verbose)
         from heave_gym.sb3 import make_vec_env
@@ -324,7 +357,8 @@ class BaselineEvalCallback(BaseCallback):
         self.baseline: dict[str, Any] | None = None
         self.last_result: dict[str, Any] | None = None
         self.last_eval = -1
-        self.best_return = -math.inf
+        self.evaluate_at_start = bool(evaluate_at_start)
+        self.best: dict[str, Any] | None = None
         self.continue_from(math.inf)
         # wall and CPU time of the run: earlier sessions' (a resumed run) plus this one's
         self.wall_offset = _last_time(self.history, "wall_time")
@@ -337,8 +371,7 @@ class BaselineEvalCallback(BaseCallback):
         from a checkpoint older than its last evaluations (a killed session) repeats those
         steps, and its curve must not step back."""
         self.history = [h for h in self.history if h["timesteps"] <= steps]
-        returns = [h["agent"]["episode_return"] for h in self.history]
-        self.best_return = max(returns) if returns else -math.inf
+        self.best = _read_best(self.out, self.history)
         self.wall_offset = _last_time(self.history, "wall_time")
         self.cpu_offset = _last_time(self.history, "learning_cpu_time")
 
@@ -349,10 +382,17 @@ class BaselineEvalCallback(BaseCallback):
             return float(self.cpu_clock())
         return self.cpu_offset + time.process_time() - self.session_cpu_start
 
+    @property
+    def best_return(self) -> float:
+        """The best model's mean evaluation return (−inf before the first evaluation)."""
+        return self.best["agent"]["episode_return"] if self.best is not None else -math.inf
+
     def _on_training_start(self) -> None:
         self.last_eval = self.model.num_timesteps
         self.session_start = time.monotonic()
         self.session_cpu_start = time.process_time()
+        if self.evaluate_at_start and not self.history and self.model.num_timesteps == 0:
+            self.evaluate(self.model)
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.num_timesteps - self.last_eval >= self.eval_freq:
@@ -400,8 +440,11 @@ class BaselineEvalCallback(BaseCallback):
             self.out / "evaluations.json", json.dumps(json_ready(self.history), indent=1).encode()
         )
         if record["agent"]["episode_return"] > self.best_return:
-            self.best_return = record["agent"]["episode_return"]
-            save_atomic(model.save, self.out / "best_model.zip")
+            # the record first, then the model: a kill between the two leaves a record whose
+            # model is older, never a better model than its record says (_read_best checks)
+            write_atomic(self.out / BEST_RECORD, json.dumps(json_ready(record), indent=1).encode())
+            save_atomic(model.save, self.out / BEST_MODEL)
+            self.best = record
         logger = getattr(model, "_logger", None)  # None before a model's first learn()
         if logger is not None:
             for who in ("agent", "analytic"):

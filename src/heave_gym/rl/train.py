@@ -6,7 +6,9 @@ with the hyperparameters of ``configs/agents/<algo>.yaml`` for the env id, and w
 ``--out`` (default ``runs/<algo>_<env>_<seed>``):
 
 * ``model.zip``: the final model; ``best_model.zip``: the one with the best mean evaluation
-  return so far;
+  return so far, the untrained model's evaluation at 0 steps included (its record in
+  ``best_model.json`` and ``metadata.json``'s ``best_evaluation``; the shipped agents are
+  these, agents/train_pretrained.py);
 * ``checkpoints/model_<steps>_steps.zip`` every ``--checkpoint-freq`` env steps and at the end,
   with the replay buffer of the latest one (off-policy algorithms; only the transitions
   collected, not the preallocated capacity);
@@ -66,6 +68,7 @@ from heave_gym.evaluation.choices import EXECUTORS
 from heave_gym.rl.bc import DEFAULT_BC_EPOCHS, clone_from_datasets
 from heave_gym.rl.callbacks import (
     AtomicCheckpoint,
+    BEST_MODEL,
     BaselineEvalCallback,
     CpuTimeBudget,
     ProgressCallback,
@@ -606,6 +609,7 @@ class RunRecord:
             "learning_cpu_time": self.learning_cpu_before,
             "sessions": [*stored.get("sessions", []), self.session],
             "final_evaluation": stored.get("final_evaluation"),
+            "best_evaluation": stored.get("best_evaluation"),
             "behaviour_cloning": built.behaviour_cloning or stored.get("behaviour_cloning"),
         }
 
@@ -712,6 +716,11 @@ def finish(plan: RunPlan, built: BuiltModel, record: RunRecord, status: str) -> 
     record.metadata["final_evaluation"] = {
         key: final[key] for key in ("timesteps", "seeds", "agent", "analytic")
     }
+    best = built.evaluator.best
+    record.metadata["best_evaluation"] = (
+        None if best is None else {"file": BEST_MODEL, **{key: best[key] for key in (
+            "timesteps", "learning_cpu_time", "seeds", "agent", "analytic")}}  # fmt: skip
+    )
     record.refresh(status)
     if plan.options.verbose >= 1:
         print(
