@@ -174,8 +174,11 @@ def test_a_residual_runs_best_model_is_never_worse_than_its_base(
     exactly (tests/test_residual.py): the best model kept (and shipped) can only beat it."""
     out = tmp_path / "residual"
     env_kwargs = {"model": "kinematic", "scenario": short_scenario, "action_mode": "residual"}
-    result = _train("sac", out, short_scenario, timesteps=192, eval_freq=64, eval_seeds=[500, 501],
-                    env_kwargs=env_kwargs, hyperparams={**OFF_POLICY, "actor_burn_in": 0})  # fmt: skip
+    hyperparams = {**OFF_POLICY, "actor_burn_in": 0}
+    result = _train(
+        "sac", out, short_scenario, timesteps=192, eval_freq=64, eval_seeds=[500, 501],
+        env_kwargs=env_kwargs, hyperparams=hyperparams,
+    )  # fmt: skip
     history = json.loads((out / "evaluations.json").read_text())
     assert [h["timesteps"] for h in history] == [0, 64, 128, 192]
     assert history[0]["agent"] == history[0]["analytic"]  # the zero residual: the base

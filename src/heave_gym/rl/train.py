@@ -67,8 +67,8 @@ from heave_gym.evaluation import (
 from heave_gym.evaluation.choices import EXECUTORS
 from heave_gym.rl.bc import DEFAULT_BC_EPOCHS, clone_from_datasets
 from heave_gym.rl.callbacks import (
-    AtomicCheckpoint,
     BEST_MODEL,
+    AtomicCheckpoint,
     BaselineEvalCallback,
     CpuTimeBudget,
     ProgressCallback,
@@ -717,9 +717,9 @@ def finish(plan: RunPlan, built: BuiltModel, record: RunRecord, status: str) -> 
         key: final[key] for key in ("timesteps", "seeds", "agent", "analytic")
     }
     best = built.evaluator.best
+    kept = ("timesteps", "learning_cpu_time", "seeds", "agent", "analytic")
     record.metadata["best_evaluation"] = (
-        None if best is None else {"file": BEST_MODEL, **{key: best[key] for key in (
-            "timesteps", "learning_cpu_time", "seeds", "agent", "analytic")}}  # fmt: skip
+        None if best is None else {"file": BEST_MODEL, **{key: best[key] for key in kept}}
     )
     record.refresh(status)
     if plan.options.verbose >= 1:
