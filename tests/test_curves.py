@@ -127,3 +127,32 @@ def test_a_log_without_cpu_time_is_drawn_against_steps_only(resumed_run: Path) -
     with pytest.raises(UsageError, match="no evaluation recorded yet"):
         (old / "evaluations.json").write_text("[]")
         curves.read_run(old)
+
+
+def _logged_run(folder: Path, cpu: list[float], returns: list[float]) -> curves.RunCurve:
+    """A run folder whose evaluations are ``returns`` at CPU times ``cpu`` (s), read back."""
+    folder.mkdir(parents=True)
+    (folder / "metadata.json").write_text(json.dumps({"env_id": ENV_ID, "eval_seeds": SEEDS}))
+    history = [{"timesteps": 100 * k, "learning_cpu_time": c,
+                "agent": {"episode_return": r, "residual_pendulum_angle_deg": 0.01},
+                "analytic": {"episode_return": 9.0, "residual_pendulum_angle_deg": 0.01}}
+               for k, (c, r) in enumerate(zip(cpu, returns, strict=True))]  # fmt: skip
+    (folder / "evaluations.json").write_text(json.dumps(history))
+    return curves.read_run(folder)
+
+
+def test_the_table_compares_policies_at_equal_cpu_time(tmp_path: Path) -> None:
+    """Each run's model at t is its last evaluation by t, its best so far the maximum by t;
+    the runs ``<name>_s<k>`` are averaged per policy."""
+    runs = [_logged_run(tmp_path / "fast_A_s0", [0, 10, 20], [1.0, 5.0, 3.0]),
+            _logged_run(tmp_path / "fast_A_s1", [0, 15, 30], [1.0, 2.0, 8.0]),
+            _logged_run(tmp_path / "slow_A_s0", [0, 25], [0.0, 4.0])]  # fmt: skip
+    rows = {(row["policy"], row["cpu_time"]): row for row in curves.curve_table(runs, [12, 20])}
+    fast = rows["fast_A", 12]
+    assert fast["runs"] == 2 and fast["return"] == 3.0 and fast["best_return"] == 3.0
+    fast = rows["fast_A", 20]
+    assert (fast["return"], fast["return_min"], fast["return_max"]) == (2.5, 2.0, 3.0)
+    assert fast["best_return"] == 3.5  # (5 + 2) / 2: s0 keeps its 5 from 10 s
+    assert rows["slow_A", 20]["return"] == 0.0 and rows["slow_A", 20]["runs"] == 1
+    with pytest.raises(UsageError, match="--at -1"):
+        curves.curve_table(runs, [-1.0])

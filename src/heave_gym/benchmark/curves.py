@@ -12,6 +12,12 @@ baseline and ``lqr-kf`` (the model-based reference) are horizontal lines at thei
 the same evaluation seeds on the same env, rolled out here
 (:func:`reference_levels`), so they hold for runs whose logs predate ``lqr-kf``.
 
+``--at SECONDS ...`` also prints, per policy (its runs grouped as the benchmark groups them) and
+for each CPU time of learning given, the mean and range over its runs of the evaluation
+return of each run's model at that time (its last evaluation at or before it) and of the best
+one so far (the model a run would ship then): two configs' curves compared at equal CPU
+(:func:`curve_table`).
+
 A run whose log records no CPU time (before the field existed) is drawn against env steps
 only. The data (:func:`read_run`, :func:`reference_levels`) is apart from the drawing
 (:func:`curves_figure`), and is what the tests check.
@@ -45,6 +51,7 @@ __all__ = [
     "RETURN",
     "RunCurve",
     "build_parser",
+    "curve_table",
     "curves_figure",
     "main",
     "read_run",
@@ -170,6 +177,43 @@ def read_run(run: str | Path) -> RunCurve:
     )
 
 
+def curve_table(curves: Sequence[RunCurve], at: Sequence[float]) -> list[dict[str, Any]]:
+    """Per policy (``<name>_s<k>`` runs grouped, :func:`heave_gym.benchmark.summary.run_groups`)
+    and CPU time ``t`` (s) of ``at``: the runs' evaluation return at ``t`` (each run's last
+    evaluation at or before ``t``) and best so far (its best evaluation at or before ``t``),
+    mean, min and max over the runs that have an evaluation by ``t`` (``runs``; a run without
+    CPU times in its log counts in none).
+
+    Raises
+    ------
+    UsageError
+        For a CPU time that is negative or not finite.
+    """
+    from heave_gym.benchmark.summary import run_groups
+
+    for t in at:
+        if not (math.isfinite(t) and t >= 0):
+            raise UsageError(f"--at {t!r}: expected CPU times of learning >= 0 s")
+    by_label = {curve.label: curve for curve in curves}
+    rows: list[dict[str, Any]] = []
+    for policy, labels in run_groups(list(by_label)).items():
+        for t in at:
+            now, best = [], []
+            for label in labels:
+                curve = by_label[label]
+                seen = curve.returns[np.isfinite(curve.cpu_time) & (curve.cpu_time <= t)]
+                if len(seen):
+                    now.append(float(seen[-1]))
+                    best.append(float(seen.max()))
+            row: dict[str, Any] = {"policy": policy, "cpu_time": float(t), "runs": len(now)}
+            for name, values in (("return", now), ("best_return", best)):
+                row[name] = float(np.mean(values)) if values else math.nan
+                row[f"{name}_min"] = min(values) if values else math.nan
+                row[f"{name}_max"] = max(values) if values else math.nan
+            rows.append(row)
+    return rows
+
+
 def reference_levels(
     env_id: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int], metrics: Sequence[str]
 ) -> dict[str, dict[str, float]]:
@@ -267,6 +311,9 @@ def build_parser(prog: str = "heave-gym curves") -> argparse.ArgumentParser:
                         "metadata.json")  # fmt: skip
     parser.add_argument("--out", type=Path, default=Path("learning_curves.png"),
                         help="the PNG to write (default: %(default)s)")  # fmt: skip
+    parser.add_argument("--at", type=float, nargs="+", default=[], metavar="SECONDS",
+                        help="also print each policy's evaluation return (now and best so "
+                        "far; mean [min, max] over its runs) at these CPU times of learning")  # fmt: skip
     return parser
 
 
@@ -287,6 +334,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym curves") -> i
                 print(f"{prog}: note: {curve.label} logged the analytic baseline's return as "
                       f"{logged:.6g}, {now:.6g} on today's env: it trained on another plant "
                       "or reward", file=sys.stderr)  # fmt: skip
+        table = curve_table(curves, args.at)
         path = curves_figure(curves, references, args.out)
     except UsageError as error:
         print(f"{prog}: {error}", file=sys.stderr)
@@ -302,6 +350,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "heave-gym curves") -> i
                            f"{values[curve.primary_metric] * info.scale:.4g} {info.unit}"
                            for name, values in ref.items())  # fmt: skip
         print(f"{last} (last evaluation) | {levels}")
+    for row in table:
+        cells = [f"{row[name]:.1f} [{row[name + '_min']:.1f}, {row[name + '_max']:.1f}]"
+                 for name in ("return", "best_return")]  # fmt: skip
+        print(f"{row['policy']} at {row['cpu_time']:g} CPU s ({row['runs']} runs): return "
+              f"{cells[0]}, best so far {cells[1]}")  # fmt: skip
     print(f"wrote {path}")
     return 0
 
