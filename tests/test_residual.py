@@ -181,6 +181,12 @@ def test_residual_block_applies_to_residual_runs_only() -> None:
     assert "zero_init" not in plain and not plain.get("use_sde_at_warmup", False)
     assert residual["zero_init"] is True and residual["use_sde_at_warmup"] is True
     assert residual["actor_burn_in"] > residual["learning_starts"]
+    # the reward (not the observation) scaled in training: the saved agent needs no statistics
+    from heave_gym.rl.hyperparameters import reward_normalization
+
+    assert reward_normalization(plain) is None
+    scaled = reward_normalization(residual)
+    assert scaled is not None and scaled["norm_reward"] is True and scaled["norm_obs"] is False
     with pytest.raises(UsageError, match="actor_burn_in = -5"):
         load_hyperparameters("sac", env_id, overrides={"actor_burn_in": -5}, residual=True)
     with pytest.raises(UsageError, match="unknown hyperparameter"):

@@ -97,6 +97,23 @@ HeaveCrane-Vessel-v0: {}
 # - actor_burn_in 20000: env steps (warm-up included) in which only the critic learns
 #   (heave_gym.rl.residual.ResidualSAC): 10 000 critic gradient steps on the base's own
 #   transitions before the actor moves.
+# - normalize {norm_obs: false, norm_reward: true}, batch_size 1024, gamma 0.98: SB3's
+#   VecNormalize scales the training reward by the running std of the discounted return (the
+#   observations and the saved agent are untouched); a 4x larger batch averages the critic's
+#   gradient over more transitions; gamma 0.98 (a horizon of 50 steps, 1 s, against 100)
+#   leaves the critic smaller values to resolve. A residual changes a SeaState episode's
+#   return by a few per mille (analytic: 2975 per episode on seeds 500-504), and without these
+#   the critic did not resolve it. Measured on SeaState, seed 0, 480 CPU s each, evaluated
+#   every 10 000 steps on seeds 500-504 (docs/training.md, "Residual RL"):
+#     before (shipped until then, 3 seeds, every 25 000 steps): all 64 evaluations after the
+#       burn-in below the base, by 1-213 per episode;
+#     norm_reward alone: 333 744 steps; of the 25 evaluations from 100 000 steps on 13 above
+#       the base (by up to 2.45), the rest up to 12.3 below; its best model on the
+#       validation seeds 600-619 (neither training rows nor held out): RMS payload error
+#       8.1 +- 1.8 mm against analytic's 8.6 +- 1.9 mm;
+#     this block: 210 896 steps; 7 of 13 above (up to 4.2, its last), up to 12.1 below; best
+#       model on seeds 600-619: 7.6 +- 1.7 mm. One seed each: the choice between the two is
+#       not settled by it.
 residual:
   zero_init: true
   use_sde: true
@@ -104,6 +121,9 @@ residual:
   learning_starts: 10000
   actor_burn_in: 20000
   ent_coef: 0.01
+  normalize: {norm_obs: false, norm_reward: true}
+  batch_size: 1024
+  gamma: 0.98
   policy_kwargs:
     log_std_init: -3.0
     net_arch: [64, 64]
