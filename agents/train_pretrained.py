@@ -5,7 +5,7 @@
     python agents/train_pretrained.py --executor ray --address ADDR   # one Ray task per run
 
 The shipped set is :data:`SHIPPED` × :data:`SEEDS`: SAC and PPO on scenarios A, B and C,
-residual SAC on SeaState and a structured residual policy by CMA-ES on scenario A
+residual SAC on SeaState and a structured residual policy by CMA-ES on scenarios A and C
 (``heave-gym evolve`` with :data:`CMA_OPTIONS`, on the randomized split), three training seeds
 each, every run single-threaded with the same budget (:data:`BUDGET_SECONDS` of one core; the
 SB3 configs' common env-step cap). Each run trains in ``runs/pretrained/<name>/``
@@ -59,6 +59,7 @@ SHIPPED: tuple[tuple[str, str, Mapping[str, Any]], ...] = (
     ("ppo", "B", {}),
     ("ppo", "C", {}),
     ("cma", "A", {"action_mode": "residual"}),
+    ("cma", "C", {"action_mode": "residual"}),
 )
 """(algorithm, scenario, env arguments) of the shipped agents; ``cma`` is ``heave-gym evolve``
 (a structured policy), the others ``agents/train.py`` (Stable-Baselines3)."""

@@ -69,7 +69,7 @@ def registry(shipped: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def test_the_family_is_shipped_under_the_protocol_names_and_options(tmp_path: Path) -> None:
     names = [job.name for job in script.missing(tmp_path) if job.algo == script.CMA]
-    assert names == ["cma_residual_A_s0", "cma_residual_A_s1", "cma_residual_A_s2"]
+    assert names == [f"cma_residual_{scenario}_s{k}" for scenario in "AC" for k in range(3)]
     job = script.Job("cma", "A", 1, {"action_mode": "residual"})
     args = script.command(job, runs=tmp_path)
     assert args[1:4] == ["-m", "heave_gym.cli", "evolve"]
