@@ -194,6 +194,22 @@ def test_a_residual_runs_best_model_is_never_worse_than_its_base(
     assert math.isclose(float(np.mean(again)), best["agent"]["episode_return"], rel_tol=1e-9)
 
 
+def test_a_resumed_run_keeps_its_evaluation_and_checkpoint_spacing(
+    tmp_path: Path, short_scenario: str
+) -> None:
+    """Not given, --eval-freq and --checkpoint-freq are the stored run's on resume (not the
+    defaults, which would thin its learning curve); given, they apply."""
+    out = tmp_path / "run"
+    _train("ppo", out, short_scenario, timesteps=64, eval_freq=32, checkpoint_freq=32)
+    common = {"out": out, "resume": True, "progress_bar": False, "verbose": 0}
+    resumed = training.train(None, None, timesteps=128, **common)
+    assert (resumed.metadata["eval_freq"], resumed.metadata["checkpoint_freq"]) == (32, 32)
+    history = json.loads((out / "evaluations.json").read_text())
+    assert [h["timesteps"] for h in history] == [0, 32, 64, 96, 128]
+    again = training.train(None, None, timesteps=192, eval_freq=0, **common)
+    assert again.metadata["eval_freq"] == 0 and again.metadata["checkpoint_freq"] == 32
+
+
 def test_periodic_evaluation_logs_agent_and_baseline(tmp_path: Path, short_scenario: str) -> None:
     out = tmp_path / "run"
     result = _train("td3", out, short_scenario, timesteps=128, eval_freq=64, checkpoint_freq=64)

@@ -311,9 +311,11 @@ def build_parser(prog: str = "heave-gym curves") -> argparse.ArgumentParser:
                         "metadata.json")  # fmt: skip
     parser.add_argument("--out", type=Path, default=Path("learning_curves.png"),
                         help="the PNG to write (default: %(default)s)")  # fmt: skip
-    parser.add_argument("--at", type=float, nargs="+", default=[], metavar="SECONDS",
-                        help="also print each policy's evaluation return (now and best so "
-                        "far; mean [min, max] over its runs) at these CPU times of learning")  # fmt: skip
+    parser.add_argument(
+        "--at", type=float, nargs="+", default=[], metavar="SECONDS",
+        help="also print each policy's evaluation return (now and best so far; mean [min, max] "
+        "over its runs) at these CPU times of learning",
+    )  # fmt: skip
     return parser
 
 

@@ -46,7 +46,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -124,9 +124,9 @@ class TrainOptions:
     hyperparams: Mapping[str, Any] | None = None
     out: str | Path | None = None
     resume: bool = False
-    eval_freq: int = DEFAULT_EVAL_FREQ
+    eval_freq: int | None = None
     eval_seeds: Sequence[int] | None = None
-    checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ
+    checkpoint_freq: int | None = None
     time_limit: float | None = None
     cpu_budget: float | None = None
     progress_bar: bool = True
@@ -324,6 +324,21 @@ def _checked_algo_and_env(algo: Any, env_id: Any) -> tuple[str, str]:
     return str(algo).lower(), spec.id
 
 
+def _resolved_frequencies(options: TrainOptions, stored: Mapping[str, Any]) -> TrainOptions:
+    """``options`` with ``eval_freq`` and ``checkpoint_freq`` given: the ones asked for, else
+    on resume the stored run's (a resumed run keeps its learning curve's and checkpoints'
+    spacing unless told otherwise), else :data:`DEFAULT_EVAL_FREQ` and
+    :data:`DEFAULT_CHECKPOINT_FREQ`."""
+    resolved = {}
+    for key, default in (("eval_freq", DEFAULT_EVAL_FREQ),
+                         ("checkpoint_freq", DEFAULT_CHECKPOINT_FREQ)):  # fmt: skip
+        value = getattr(options, key)
+        if value is None:
+            value = stored.get(key, default) if stored else default
+        resolved[key] = int(value)
+    return replace(options, **resolved)
+
+
 def _check_frequencies(options: TrainOptions) -> None:
     for name, value in (
         ("--eval-freq", options.eval_freq),
@@ -360,6 +375,7 @@ def plan_run(options: TrainOptions) -> RunPlan:
     if options.bc_from is not None and not options.bc_from:
         raise UsageError("--bc-from: expected at least one dataset id or folder")
     out, stored = _stored_run(options)
+    options = _resolved_frequencies(options, stored)
     given = _resolved_identity(options, stored)
     algo, env_id = _checked_algo_and_env(given["algo"], given["env_id"])
     seed = 0 if given["seed"] is None else int(given["seed"])
@@ -740,7 +756,8 @@ def train(algo: str | None = None, env_id: str | None = None, **options: Any) ->
     (arguments of :class:`heave_gym.envs.HeaveCraneEnv`), ``config`` (hyperparameter YAML,
     default the package's ``configs/agents/<algo>.yaml``), ``hyperparams`` (overrides),
     ``out`` (default ``runs/<algo>_<env_id>_<seed>``), ``resume``, ``eval_freq`` and
-    ``checkpoint_freq`` (env steps; 0: only at the end), ``eval_seeds`` (default 500–504),
+    ``checkpoint_freq`` (env steps; 0: only at the end; default 25 000 and 50 000, a resumed
+    run's own on resume), ``eval_seeds`` (default 500–504),
     ``time_limit`` (s of training in this session), ``cpu_budget`` (CPU s of learning over
     every session of the run), ``progress_bar``, ``verbose`` (SB3's) and
     ``command`` (recorded in the metadata).
@@ -883,8 +900,9 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
     parser.add_argument(
         "--eval-freq",
         type=int,
-        default=DEFAULT_EVAL_FREQ,
-        help="env steps between evaluations, 0: only at the end (default: %(default)s)",
+        default=None,
+        help=f"env steps between evaluations, 0: only at the end (default: {DEFAULT_EVAL_FREQ}; "
+        "a resumed run: its own)",
     )
     parser.add_argument(
         "--eval-seeds",
@@ -898,8 +916,9 @@ def build_parser(prog: str = "heave-gym train") -> argparse.ArgumentParser:
     parser.add_argument(
         "--checkpoint-freq",
         type=int,
-        default=DEFAULT_CHECKPOINT_FREQ,
-        help="env steps between checkpoints, 0: only at the end (default: %(default)s)",
+        default=None,
+        help=f"env steps between checkpoints, 0: only at the end (default: "
+        f"{DEFAULT_CHECKPOINT_FREQ}; a resumed run: its own)",
     )
     parser.add_argument(
         "--time-limit",
