@@ -193,13 +193,18 @@ def ship(run: Path, target: Path, files: Sequence[str] = SHIPPED_FILES) -> None:
 
 def _record_shipped_model(metadata: Path, sources: Mapping[str, str]) -> None:
     """Add ``shipped_model`` to a shipped agent's ``metadata.json``: which run file its model
-    is and that model's evaluation (the run's ``best_evaluation``)."""
+    is and that model's evaluation (the run's ``best_evaluation``; for a run of an earlier
+    version, the best record of the ``evaluations.json`` copied beside it)."""
     data = json.loads(metadata.read_text())
-    best = data.get("best_evaluation") or {}
+    history = json.loads((metadata.parent / "evaluations.json").read_text())
+    best = data.get("best_evaluation")
+    if best is None:  # a run of an earlier version: the best of its evaluations, the one it kept
+        best = max(history, key=lambda h: h["agent"]["episode_return"], default={})
+    untrained = any(h["timesteps"] == 0 for h in history)  # runs before it: no 0-step evaluation
     data["shipped_model"] = {
         "file": sources["model.zip"],
-        "rule": "the highest mean evaluation return on the training evaluation seeds, the "
-                "untrained policy at 0 steps included",
+        "rule": "the highest mean evaluation return on the training evaluation seeds"
+                + (", the untrained policy at 0 steps included" if untrained else ""),
         "timesteps": best.get("timesteps"),
         "learning_cpu_time": best.get("learning_cpu_time"),
     }  # fmt: skip
