@@ -40,8 +40,23 @@
 #   one process, 2 rounds of 20 CPU s, load 2.6-5): 288 and 1073 env steps per CPU s, 3.7x.
 #   Resumed to --cpu-budget 540, this config's run continued from 457 424 steps and 481 CPU s
 #   to 523 776 and 541 (its best residual swing, 0.166° at 497 k steps, below analytic's).
-# Not tuned further on this env (one seed per config; three seeds, or a lower learning rate
-# or a larger batch for the steadier late curve, are the next measurements).
+# Three seeds each (issue 31, second round; the shipped sac_A_s0-2 against the former config
+# with --hyperparams n_envs=4 train_freq=2 gradient_steps=8 learning_starts=10000 --eval-freq
+# 10000, runs/ of `heave-gym curves ... --at 120 240 360 480`, the former runs on a machine
+# with 4-6 processes on its 2 cores: 121 156-137 740 env steps in 481 CPU s, against
+# 486 080-545 152 for this config, 3.5-4.5x):
+#   evaluation return at 120 / 240 / 360 / 480 CPU s, mean [min, max] over the seeds: this
+#     config 16 526 / 18 092 / 13 806 [0.8, 22 314] / 20 396 [17 758, 22 444]; before
+#     16 424 / 15 927 / 22 279 / 20 670 [18 056, 22 120]; best so far at 480 s: 21 203
+#     [19 102, 22 478] against 22 374 [22 194, 22 644] (before: evaluated 2.5x as often);
+#   the best models on validation seeds 600-619 (neither training rows nor held out;
+#     analytic 0.178 deg, return 23 302): this config 0.121 / 1.81 / 0.509 deg residual swing
+#     (returns 22 474 / 19 020 / 22 030), before 0.248 / 0.455 / 0.129 deg (22 367 / 22 137 /
+#     22 640).
+# So at equal CPU this config is level at 480 s and ahead at 240 s, but less steady across
+# seeds (one run caught in a collapse at 360 s, one best model at 1.8 deg): equal or better
+# learning curves are NOT shown. A lower learning rate or a larger batch for the late curve
+# are the next measurements.
 default:
   policy: MlpPolicy
   n_envs: 16
