@@ -108,6 +108,21 @@ def test_bad_override_sources(tmp_path: Path) -> None:
         load_rig(listing)
     with pytest.raises(ValueError, match="overrides = 3"):
         load_rig(3)  # type: ignore[arg-type]
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("pendulum:\n  mass: [2.5\n", encoding="utf-8")  # an unclosed list
+    with pytest.raises(ValueError, match=r"broken\.yaml.*not valid YAML at line 3, column 1"):
+        load_rig(broken)
+
+
+def test_a_vessel_file_that_is_not_yaml_is_a_clear_error(tmp_path: Path) -> None:
+    from heave_gym.model.platform import load_vessel
+
+    broken = tmp_path / "ship.yaml"
+    broken.write_text("heave: {a: 1\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"ship\.yaml.*not valid YAML"):
+        load_vessel(str(broken))
+    with pytest.raises(ValueError, match=r"absent\.yaml.*expected an existing YAML file"):
+        load_vessel(str(tmp_path / "absent.yaml"))
 
 
 # --- rejections ------------------------------------------------------------------------------

@@ -51,6 +51,7 @@ __all__ = [
     "load_yaml",
     "merge_overrides",
     "nominal_rig",
+    "parse_yaml",
 ]
 
 
@@ -578,13 +579,29 @@ _YamlLoader.add_implicit_resolver(
 )
 
 
+def parse_yaml(stream: Any, path: Path, loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
+    """``stream`` parsed as YAML with ``loader``; bad YAML raises ValueError naming ``path``
+    and where the parser stopped (a user's file is input, not a crash)."""
+    try:
+        return yaml.load(stream, Loader=loader)  # SafeLoader or a subclass: no code runs
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise ValueError(
+            f"config file {str(path)!r}: not valid YAML{where} ({problem}); expected a YAML mapping"
+        ) from None
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; a missing file or a non-mapping raises ValueError naming the path."""
+    """Read a YAML mapping; a missing file, a file that is not YAML or a non-mapping raises
+    ValueError naming the path (and for bad YAML the first line of the parser's message, with
+    its line and column)."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"config file {str(path)!r}: expected an existing YAML file")
     with path.open(encoding="utf-8") as handle:
-        data = yaml.load(handle, Loader=_YamlLoader)  # a SafeLoader subclass
+        data = parse_yaml(handle, path, _YamlLoader)  # a SafeLoader subclass
     if not isinstance(data, dict):
         raise ValueError(f"config file {str(path)!r}: expected a YAML mapping at the top level")
     return data

@@ -37,11 +37,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from numba import njit
 from scipy.signal import welch
 
-from heave_gym.params import config_dir
+from heave_gym.params import config_dir, parse_yaml
 
 __all__ = [
     "BAND_HIGH",
@@ -855,7 +854,9 @@ def load_vessel(name_or_path: str | Path) -> VesselRAO:
         if not path.is_file():
             known = sorted(p.stem for p in (config_dir() / "vessels").glob("*.yaml"))
             raise ValueError(f"vessel = {str(name_or_path)!r}: expected one of {known}")
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    if not path.is_file():
+        raise ValueError(f"vessel file {str(path)!r}: expected an existing YAML file")
+    data = parse_yaml(path.read_text(encoding="utf-8"), path)
     fields = {f.name for f in dataclasses.fields(VesselRAO)}
     if not isinstance(data, dict) or set(data) != fields:
         got = set(data) if isinstance(data, dict) else set()
