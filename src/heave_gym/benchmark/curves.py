@@ -314,7 +314,7 @@ def build_parser(prog: str = "heave-gym curves") -> argparse.ArgumentParser:
     parser.add_argument(
         "--at", type=float, nargs="+", default=[], metavar="SECONDS",
         help="also print each policy's evaluation return (now and best so far; mean [min, max] "
-        "over its runs) at these CPU times of learning",
+        "over its runs) at these CPU times of learning (s; default: none, the figure only)",
     )  # fmt: skip
     return parser
 
