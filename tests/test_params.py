@@ -110,7 +110,7 @@ def test_bad_override_sources(tmp_path: Path) -> None:
         load_rig(3)  # type: ignore[arg-type]
     broken = tmp_path / "broken.yaml"
     broken.write_text("pendulum:\n  mass: [2.5\n", encoding="utf-8")  # an unclosed list
-    with pytest.raises(ValueError, match=r"broken\.yaml.*not valid YAML at line 3, column 1"):
+    with pytest.raises(ValueError, match=r"broken\.yaml' is not valid YAML: .*\(line 3, column 1;"):
         load_rig(broken)
 
 

@@ -579,31 +579,42 @@ _YamlLoader.add_implicit_resolver(
 )
 
 
-def parse_yaml(stream: Any, path: Path, loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
-    """``stream`` parsed as YAML with ``loader``; bad YAML raises ValueError naming ``path``
-    and where the parser stopped (a user's file is input, not a crash)."""
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's account of a parse error on one line: the problem and where (1-based)."""
+    if not isinstance(error, yaml.MarkedYAMLError) or error.problem_mark is None:
+        return " ".join(str(error).split())
+    mark = error.problem_mark
+    text = f"{error.problem} (line {mark.line + 1}, column {mark.column + 1}"
+    if error.context and error.context_mark is not None:
+        where = error.context_mark
+        text += f"; {error.context} from line {where.line + 1}, column {where.column + 1}"
+    return text + ")"
+
+
+def parse_yaml(
+    stream: Any, path: Path, loader: type[yaml.SafeLoader] = yaml.SafeLoader,
+    what: str = "config file",
+) -> Any:  # fmt: skip
+    """``stream`` parsed as YAML with ``loader`` (SafeLoader or a subclass: no code runs); bad
+    YAML raises ValueError naming the ``what`` at ``path``, the problem and where the parser
+    stopped (a user's file is input, not a crash; docs/howto.md promises ValueError)."""
     try:
-        return yaml.load(stream, Loader=loader)  # SafeLoader or a subclass: no code runs
+        return yaml.load(stream, Loader=loader)
     except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise ValueError(
-            f"config file {str(path)!r}: not valid YAML{where} ({problem}); expected a YAML mapping"
-        ) from None
+        problem = _yaml_problem(error)
+        raise ValueError(f"{what} {str(path)!r} is not valid YAML: {problem}") from None
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; a missing file, a file that is not YAML or a non-mapping raises
-    ValueError naming the path (and for bad YAML the first line of the parser's message, with
-    its line and column)."""
+def load_yaml(path: str | Path, what: str = "config file") -> dict[str, Any]:
+    """Read a YAML mapping; a missing file, a file that is not YAML (:func:`parse_yaml`) or a
+    non-mapping raises ValueError naming the ``what`` and its path."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"config file {str(path)!r}: expected an existing YAML file")
+        raise ValueError(f"{what} {str(path)!r}: expected an existing YAML file")
     with path.open(encoding="utf-8") as handle:
-        data = parse_yaml(handle, path, _YamlLoader)  # a SafeLoader subclass
+        data = parse_yaml(handle, path, _YamlLoader, what)  # a SafeLoader subclass
     if not isinstance(data, dict):
-        raise ValueError(f"config file {str(path)!r}: expected a YAML mapping at the top level")
+        raise ValueError(f"{what} {str(path)!r}: expected a YAML mapping at the top level")
     return data
 
 

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heave_gym.envs._compiled import (
@@ -214,18 +213,6 @@ class Scenario(_Frozen):
         )
 
 
-def _yaml_problem(error: yaml.YAMLError) -> str:
-    """PyYAML's account of a parse error on one line: the problem and where (1-based)."""
-    if not isinstance(error, yaml.MarkedYAMLError) or error.problem_mark is None:
-        return " ".join(str(error).split())
-    mark = error.problem_mark
-    text = f"{error.problem} (line {mark.line + 1}, column {mark.column + 1}"
-    if error.context and error.context_mark is not None:
-        where = error.context_mark
-        text += f"; {error.context} from line {where.line + 1}, column {where.column + 1}"
-    return text + ")"
-
-
 def load_scenario(
     name_or_path: str | Path | Scenario, overrides: Mapping[str, Any] | None = None
 ) -> Scenario:
@@ -249,12 +236,7 @@ def load_scenario(
                     "YAML file path"
                 )
             path = config_dir() / "scenarios" / f"{name_or_path}.yaml"
-        try:
-            data = load_yaml(path)
-        except yaml.YAMLError as error:  # docs/howto.md promises ValueError for a bad file
-            raise ValueError(
-                f"scenario file {str(path)!r} is not valid YAML: {_yaml_problem(error)}"
-            ) from None
+        data = load_yaml(path, "scenario file")  # ValueError for a bad file (docs/howto.md)
         source = repr(str(path))
     if overrides:
         # optional fields absent from the file can be set too

@@ -856,7 +856,7 @@ def load_vessel(name_or_path: str | Path) -> VesselRAO:
             raise ValueError(f"vessel = {str(name_or_path)!r}: expected one of {known}")
     if not path.is_file():
         raise ValueError(f"vessel file {str(path)!r}: expected an existing YAML file")
-    data = parse_yaml(path.read_text(encoding="utf-8"), path)
+    data = parse_yaml(path.read_text(encoding="utf-8"), path, what="vessel file")
     fields = {f.name for f in dataclasses.fields(VesselRAO)}
     if not isinstance(data, dict) or set(data) != fields:
         got = set(data) if isinstance(data, dict) else set()
