@@ -118,9 +118,17 @@ class BenchmarkConfig:
             for seed in self.seeds
         ]
 
+    @functools.cached_property
+    def _trained_on(self) -> dict[str, str | None]:
+        """Each policy's own scenario (None: it runs on every scenario), read once per config:
+        each read scans the shipped agents and parses a metadata.json, and the cells, checks
+        and report ask for it per split × scenario (13 of the main job's 60 s with 27 agents,
+        before)."""
+        return {policy: agent_scenario(policy) for policy in self.policies}
+
     def policies_on(self, scenario: str) -> list[str]:
         """The policies that run on ``scenario``."""
-        return [p for p in self.policies if agent_scenario(p) in (None, scenario)]
+        return [p for p in self.policies if self._trained_on[p] in (None, scenario)]
 
 
 def env_id_of(scenario: str) -> str:
