@@ -195,11 +195,12 @@ def _record_shipped_model(metadata: Path, sources: Mapping[str, str]) -> None:
     """Add ``shipped_model`` to a shipped agent's ``metadata.json``: which run file its model
     is and that model's evaluation (the run's ``best_evaluation``; for a run of an earlier
     version, the best record of the ``evaluations.json`` copied beside it)."""
+    from heave_gym.rl.callbacks import best_evaluation
+
     data = json.loads(metadata.read_text())
     history = json.loads((metadata.parent / "evaluations.json").read_text())
-    best = data.get("best_evaluation")
-    if best is None:  # a run of an earlier version: the best of its evaluations, the one it kept
-        best = max(history, key=lambda h: h["agent"]["episode_return"], default={})
+    # a run of an earlier version has no best_evaluation: the best of its log, the one it kept
+    best = data.get("best_evaluation") or best_evaluation(history) or {}
     untrained = any(h["timesteps"] == 0 for h in history)  # runs before it: no 0-step evaluation
     data["shipped_model"] = {
         "file": sources["model.zip"],

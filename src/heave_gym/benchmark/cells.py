@@ -122,8 +122,8 @@ class BenchmarkConfig:
     def _trained_on(self) -> dict[str, str | None]:
         """Each policy's own scenario (None: it runs on every scenario), read once per config:
         each read scans the shipped agents and parses a metadata.json, and the cells, checks
-        and report ask for it per split × scenario (13 of the main job's 60 s with 27 agents,
-        before)."""
+        and report ask for it per split × scenario (about 9 000 reads, 13 s of a main job run
+        under cProfile with 27 agents, before)."""
         return {policy: agent_scenario(policy) for policy in self.policies}
 
     def policies_on(self, scenario: str) -> list[str]:

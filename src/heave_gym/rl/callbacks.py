@@ -277,7 +277,13 @@ BEST_RECORD = "best_model.json"
 """The evaluation record of :data:`BEST_MODEL` (its steps, CPU time and mean metrics)."""
 
 
-def _read_best(out: Path, history: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+def best_evaluation(history: Sequence[Mapping[str, Any]]) -> Mapping[str, Any] | None:
+    """The evaluation record of highest mean return in ``history`` (None if it is empty): the
+    rule that chooses a run's best model."""
+    return max(history, key=lambda h: h["agent"]["episode_return"], default=None)
+
+
+def _read_best(out: Path, history: Sequence[Mapping[str, Any]]) -> Mapping[str, Any] | None:
     """The evaluation record of ``out``'s best model: its ``best_model.json``; for a run of an
     older version (no record) the best of ``history``, the one it saved; None when there is
     no model, or when the record is not the model's (written, then killed before the model:
@@ -286,7 +292,7 @@ def _read_best(out: Path, history: Sequence[Mapping[str, Any]]) -> dict[str, Any
     if not model.is_file():
         return None
     if not record.is_file():
-        return max(history, key=lambda h: h["agent"]["episode_return"], default=None)
+        return best_evaluation(history)
     if record.stat().st_mtime_ns > model.stat().st_mtime_ns:
         return None
     return json.loads(record.read_text())
@@ -320,16 +326,15 @@ class BaselineEvalCallback(BaseCallback):
         evaluation as ``learning_cpu_time``: ``heave-gym train`` passes its budget's clock
         (:attr:`CpuTimeBudget.spent`), so the curve's CPU axis and the budget are one clock.
         None: this process's CPU time since learning started, after the last evaluation's.
-    evaluate_at_start
-        Evaluate the model before its first step when the run starts fresh (no earlier
-        evaluations, 0 steps done): the untrained policy is a candidate of the best model, so a
-        residual agent (which starts as its base controller) or a behaviour-cloned start is
-        kept when no later evaluation beats it, and the learning curve starts at 0 steps.
 
-    The best model is the one with the highest mean evaluation return on ``seeds`` (the
-    reward ranks controllers like the primary metric: docs/protocol.md §3): it is saved as
-    ``best_model.zip`` with its evaluation record in ``best_model.json``, the two written
-    together, so a resumed run keeps the pair even when it repeats the steps after it.
+    A fresh run (no earlier evaluations, 0 steps done) is evaluated before its first step:
+    the untrained policy is a candidate of the best model, so a residual agent (which starts
+    as its base controller) or a behaviour-cloned start is kept when no later evaluation beats
+    it, and the learning curve starts at 0 steps. The best model is the one with the highest
+    mean evaluation return on ``seeds`` (:func:`best_evaluation`; the reward ranks controllers
+    like the primary metric: docs/protocol.md §3): it is saved as ``best_model.zip`` with its
+    evaluation record in ``best_model.json``, the two written together, so a resumed run keeps
+    the pair even when it repeats the steps after it.
     """
 
     def __init__(
@@ -342,7 +347,6 @@ class BaselineEvalCallback(BaseCallback):
         history: list[dict[str, Any]] | None = None,
         verbose: int = 1,
         cpu_clock: Callable[[], float] | None = None,
-        evaluate_at_start: bool = True,
     ) -> None:
         super().__init__(verbose)
         from heave_gym.sb3 import make_vec_env
@@ -357,8 +361,7 @@ class BaselineEvalCallback(BaseCallback):
         self.baseline: dict[str, Any] | None = None
         self.last_result: dict[str, Any] | None = None
         self.last_eval = -1
-        self.evaluate_at_start = bool(evaluate_at_start)
-        self.best: dict[str, Any] | None = None
+        self.best: Mapping[str, Any] | None = None
         self.continue_from(math.inf)
         # wall and CPU time of the run: earlier sessions' (a resumed run) plus this one's
         self.wall_offset = _last_time(self.history, "wall_time")
@@ -391,7 +394,7 @@ class BaselineEvalCallback(BaseCallback):
         self.last_eval = self.model.num_timesteps
         self.session_start = time.monotonic()
         self.session_cpu_start = time.process_time()
-        if self.evaluate_at_start and not self.history and self.model.num_timesteps == 0:
+        if not self.history and self.model.num_timesteps == 0:
             self.evaluate(self.model)
 
     def _on_step(self) -> bool:

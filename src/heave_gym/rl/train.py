@@ -333,9 +333,7 @@ def _resolved_frequencies(options: TrainOptions, stored: Mapping[str, Any]) -> T
     for key, default in (("eval_freq", DEFAULT_EVAL_FREQ),
                          ("checkpoint_freq", DEFAULT_CHECKPOINT_FREQ)):  # fmt: skip
         value = getattr(options, key)
-        if value is None:
-            value = stored.get(key, default) if stored else default
-        resolved[key] = int(value)
+        resolved[key] = int(stored.get(key, default) if value is None else value)
     return replace(options, **resolved)
 
 
